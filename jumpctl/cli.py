@@ -139,8 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument(
         "--activation-time", type=_finite, metavar="S", help="fix the activation instant [s]"
     )
+    o.add_argument("--nodes", type=int, default=15, help="intervals per phase (default 15)")
     o.add_argument(
-        "--nodes", type=int, default=15, help="shooting intervals per phase (default 15)"
+        "--transcription",
+        choices=("collocation", "shooting"),
+        default="collocation",
+        help="Hermite-Simpson collocation on inverse dynamics (default) or multiple shooting "
+        "with RK4 on forward dynamics",
     )
     o.add_argument(
         "--torque-limit", type=_finite, metavar="NM", help="cap every joint torque [N m]"
@@ -330,6 +335,7 @@ def _solve(a: argparse.Namespace) -> int:
     base = JumpOcpSettings(
         layout=layouts[0],
         nodes=a.nodes,
+        transcription=a.transcription,
         stiffness_N_per_m=a.stiffness,
         stiffness_bounds_N_per_m=(k_lo, k_hi),
         damping_N_s_per_m=damping,

@@ -1,10 +1,19 @@
 """Multi-phase trajectory optimisation of the squat jump (CasADi + IPOPT).
 
-Transcription: **multiple shooting** with one RK4 step per interval and piecewise-constant motor
-torques. Why: the simulator holds torques over each control period and integrates with RK4, so
-the optimiser and the replay describe the same dynamics; the state at every node keeps the
-problem well conditioned for these short, violent motions; and the forward dynamics of a 3- or
-4-DOF model (built in SX by :mod:`ocp.symbolic`) are cheap enough to integrate inside the NLP.
+Transcription (``transcription`` setting), both with piecewise-constant motor torques (the
+simulator's zero-order hold) and the state at every node:
+
+* ``"collocation"`` (default): **Hermite–Simpson collocation on the inverse dynamics**. The
+  accelerations at the start, middle and end of every interval are decision variables and the
+  equations of motion are imposed there as RNEA residuals ``M(q) a + h − τ − Q_link = 0``. Why:
+  inverse dynamics is a short, low-degree expression, so its exact Hessian is cheap, while
+  integrating forward dynamics needs the symbolic solve with the mass matrix, whose nested RK4
+  second derivatives were 3/4 of the solve time; the scheme is fourth-order accurate inside an
+  interval (the torque is constant there), so the optimum still replays in the simulator. The
+  ground wrench follows from the same accelerations.
+* ``"shooting"``: **multiple shooting** with ``substeps`` RK4 steps of the SX forward dynamics
+  per interval, the simulator's own integrator (kept as an independent second transcription;
+  tests check that both reach the same optimum).
 
 Phases (each with its own free duration and N intervals; state continuity at the boundaries):
 
@@ -46,6 +55,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
 from jumpctl.actuators import ActuatorSet
 from jumpctl.dynamics import joint_stop_deceleration
@@ -53,10 +63,24 @@ from jumpctl.exceptions import ModelError, ParameterError
 from jumpctl.model import Contact, LegModel
 from jumpctl.posture import SquatSpec, squat_posture
 
+from .structured import StructuredNlp
 from .symbolic import SymbolicModel
-from .transcription import rk4_step
+from .transcription import hermite_simpson, rk4_step
 
-__all__ = ["JumpOcpSettings", "JumpOcp", "LAYOUTS", "OcpSolution", "default_cache_dir"]
+__all__ = [
+    "JumpOcpSettings",
+    "JumpOcp",
+    "LAYOUTS",
+    "TRANSCRIPTIONS",
+    "OcpSolution",
+    "default_cache_dir",
+]
+
+#: Transcriptions by setting value, with the description written to ``summary.json``.
+TRANSCRIPTIONS = {
+    "collocation": "Hermite-Simpson collocation on inverse dynamics",
+    "shooting": "multiple shooting, RK4 on forward dynamics",
+}
 
 
 def default_cache_dir() -> Path:
@@ -94,7 +118,9 @@ class JumpOcpSettings:
         trunk_pitch_range_rad: (min, max) trunk pitch in the world during push-off [rad]; keeps
             the optimiser from a jack-knife trunk swing, which is not the jump this robot does.
         allow_countermovement: If False (a squat jump) the COM may not move down in stance.
-        substeps: RK4 steps per shooting interval.
+        transcription: ``"collocation"`` (Hermite–Simpson on inverse dynamics) or ``"shooting"``
+            (RK4 on forward dynamics); see the module docstring.
+        substeps: RK4 steps per shooting interval (``"shooting"`` only).
         max_interval_s: Longest shooting interval [s]; bounds every phase to nodes × this, so
             that one RK4 step stays accurate (the optimiser would otherwise exploit the
             integration error of long intervals).
@@ -125,6 +151,7 @@ class JumpOcpSettings:
     max_angular_momentum: float = 0.05
     trunk_pitch_range_rad: tuple[float, float] = (math.radians(-10.0), math.radians(45.0))
     allow_countermovement: bool = False
+    transcription: str = "collocation"
     substeps: int = 1
     max_interval_s: float = 0.01
     flight_stop_fraction: float = 0.5
@@ -138,6 +165,10 @@ class JumpOcpSettings:
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
             raise ParameterError("layout", self.layout, f"must be one of {sorted(LAYOUTS)}")
+        if self.transcription not in TRANSCRIPTIONS:
+            raise ParameterError(
+                "transcription", self.transcription, f"must be one of {sorted(TRANSCRIPTIONS)}"
+            )
         if not (isinstance(self.nodes, int) and self.nodes >= 3):
             raise ParameterError("nodes", self.nodes, "must be an integer >= 3")
         lo, hi = self.stiffness_bounds_N_per_m
@@ -286,6 +317,11 @@ class JumpOcp:
         return self._link_fn(c)(q, v, k, L0)
 
     def _phase_functions(self, c: Contact, link_on: bool) -> dict[str, ca.Function]:
+        """The Functions of one phase kind (contact, link engaged), built once.
+
+        Node quantities, the take-off momentum, the link length and the transcription's
+        interval function (``colloc``, or ``step`` and ``mid``).
+        """
         key = (c, link_on)
         cache = self.__dict__.setdefault("_fn_cache", {})
         if key in cache:
@@ -297,74 +333,135 @@ class JumpOcp:
         k = ca.SX.sym("k")
         L0 = ca.SX.sym("L0")
         dt = ca.SX.sym("dt")
-
-        def f(xx):
-            q, v = xx[:n], xx[n:]
-            gen = ca.vertcat(ca.SX.zeros(nb), u)
-            if link_on:
-                gen = gen + self._link_terms(c, q, v, k, L0)[2]
-            a = self.sym[c].forward_dynamics(q, v, gen)
-            return ca.vertcat(v, a), a
-
-        _, a1 = f(x)
-        x_next = rk4_step(lambda xx: f(xx)[0], x, dt, self.s.substeps)
-        step = ca.Function(
-            f"step_{c.name}_{int(link_on)}",
-            [x, u, dt, k, L0],
-            [x_next],
-            ["x", "u", "dt", "k", "L0"],
-            ["x_next"],
-        )
-        # node quantities: ground wrench (Fx, Fz, My) from the air model's root rows
         q, v = x[:n], x[n:]
         q6 = ca.vertcat(ca.SX.zeros(3 - nb), q)
         v6 = ca.vertcat(ca.SX.zeros(3 - nb), v)
-        a6 = ca.vertcat(ca.SX.zeros(3 - nb), a1)
         air = self.sym[Contact.FLIGHT]
-        lam = air.rnea(q6, v6, a6)[:3]
-        if link_on:
-            L, T, _ = self._link_terms(c, q, v, k, L0)
-        else:
-            L, T = ca.SX(0), ca.SX(0)
         com = air.com(q6)
         vcom = ca.jacobian(com, q) @ v
-        node = ca.Function(
-            f"node_{c.name}_{int(link_on)}",
-            [x, u, k, L0],
-            [lam, L, T, com, vcom],
-            ["x", "u", "k", "L0"],
-            ["wrench", "L", "T", "com", "vcom"],
-        )
+
+        def node_outputs(acc):
+            # ground wrench (Fx, Fz, My) from the air model's root rows
+            a6 = ca.vertcat(ca.SX.zeros(3 - nb), acc)
+            lam = air.rnea(q6, v6, a6)[:3]
+            if link_on:
+                L, T, _ = self._link_terms(c, q, v, k, L0)
+            else:
+                L, T = ca.SX(0), ca.SX(0)
+            return [lam, L, T, com, vcom]
+
+        names_out = ["wrench", "L", "T", "com", "vcom"]
+        fns: dict[str, ca.Function | None] = {}
+        if self.s.transcription == "collocation":
+            acc = ca.SX.sym("a", n)
+            fns["node_a"] = ca.Function(
+                f"node_a_{c.name}_{int(link_on)}",
+                [x, acc, k, L0],
+                node_outputs(acc),
+                ["x", "a", "k", "L0"],
+                names_out,
+            )
+            fns["colloc"] = self._collocation_function(c, link_on)
+        else:
+
+            def f(xx):
+                qq, vv = xx[:n], xx[n:]
+                gen = ca.vertcat(ca.SX.zeros(nb), u)
+                if link_on:
+                    gen = gen + self._link_terms(c, qq, vv, k, L0)[2]
+                return ca.vertcat(vv, self.sym[c].forward_dynamics(qq, vv, gen))
+
+            x_next = rk4_step(f, x, dt, self.s.substeps)
+            fns["step"] = ca.Function(
+                f"step_{c.name}_{int(link_on)}",
+                [x, u, dt, k, L0],
+                [x_next],
+                ["x", "u", "dt", "k", "L0"],
+                ["x_next"],
+            )
+            fns["node"] = ca.Function(
+                f"node_{c.name}_{int(link_on)}",
+                [x, u, k, L0],
+                node_outputs(f(x)[n:]),
+                ["x", "u", "k", "L0"],
+                names_out,
+            )
+            if link_on:
+                # the taut branch also at the middle of every interval (half an RK4 step): a
+                # stiff link that went slack between two nodes would push in the NLP but not
+                # in reality
+                xm = rk4_step(f, x, 0.5 * dt, self.s.substeps)
+                Lm, Tm, _ = self._link_terms(c, xm[:n], xm[n:], k, L0)
+                fns["mid"] = ca.Function(
+                    f"mid_{c.name}",
+                    [x, u, dt, k, L0],
+                    [ca.vertcat(Lm - L0, Tm)],
+                    ["x", "u", "dt", "k", "L0"],
+                    ["taut"],
+                )
         # angular momentum about the COM (needed at take-off only): H v = rnea(q, 0, v) - g(q)
         zero6 = ca.SX.zeros(6)
         L_toe = (air.rnea(q6, zero6, v6) - air.rnea(q6, zero6, zero6))[2]
         m = self.leg.mass_kg
         L_com = L_toe - (com[2] * m * vcom[0] - com[0] * m * vcom[2])
-        momentum = ca.Function(f"momentum_{c.name}", [x], [L_com], ["x"], ["L_com"])
-        lenf = mid = None
+        fns["momentum"] = ca.Function(f"momentum_{c.name}", [x], [L_com], ["x"], ["L_com"])
+        # ballistic apex of the COM, and the joints' stopping margin in flight:
+        # q - q_lo - v^2 / (2 a_max) >= 0 (a_max = stall torque / joint inertia in the air)
+        g_acc = self.leg.gravity_mps2
+        fns["apex"] = ca.Function(
+            f"apex_{c.name}", [x], [com[2] + vcom[2] ** 2 / (2 * g_acc)], ["x"], ["apex"]
+        )
+        lo_q = self.leg.lower_limits_rad
+        stop = [
+            q[nb + j] - lo_q[j] - v[nb + j] ** 2 / (2 * self._stop_accel[j])
+            for j in np.flatnonzero(self.s.actuators.actuated_mask)
+        ]
+        fns["stop"] = ca.Function(f"stop_{c.name}", [x], [ca.vertcat(*stop)], ["x"], ["margin"])
+        fns["length"] = None
         if link_on:
-            lenf = ca.Function(
+            fns["length"] = ca.Function(
                 f"len_{c.name}", [x], [self._link_terms(c, q, v, 0, 0)[0]], ["x"], ["L"]
             )
-            # the taut branch also at the middle of every interval (half an RK4 step): a stiff
-            # link that went slack between two nodes would push in the NLP but not in reality
-            xm = rk4_step(lambda xx: f(xx)[0], x, 0.5 * dt, self.s.substeps)
-            Lm, Tm, _ = self._link_terms(c, xm[:n], xm[n:], k, L0)
-            mid = ca.Function(
-                f"mid_{c.name}",
-                [x, u, dt, k, L0],
-                [ca.vertcat(Lm - L0, Tm)],
-                ["x", "u", "dt", "k", "L0"],
-                ["taut"],
-            )
-        cache[key] = {
-            "step": step,
-            "node": node,
-            "length": lenf,
-            "mid": mid,
-            "momentum": momentum,
-        }
-        return cache[key]
+        cache[key] = fns
+        return fns
+
+    def _collocation_function(self, c: Contact, link_on: bool) -> ca.Function:
+        """One Hermite–Simpson interval on inverse dynamics.
+
+        ``(x0, x1, a, u, dt, k, L0) -> (eq, taut)``: ``a`` stacks the accelerations at the
+        interval's start, middle and end; ``eq`` (= 0) the 2n defects and the 3n RNEA residuals
+        ``rnea(q, v, a) − S u − Q_link``; ``taut`` (≥ 0) the link's L − L0 and tension at the
+        midpoint (empty without link).
+        """
+        n = self.leg.models[c].nv
+        nb = self.leg.n_base(c)
+        x0, x1 = ca.SX.sym("x0", 2 * n), ca.SX.sym("x1", 2 * n)
+        A, u = ca.SX.sym("a", 3 * n), ca.SX.sym("u", 3)
+        k, L0, dt = ca.SX.sym("k"), ca.SX.sym("L0"), ca.SX.sym("dt")
+        q0, v0, q1, v1 = x0[:n], x0[n:], x1[:n], x1[n:]
+        a0, am, a1 = A[:n], A[n : 2 * n], A[2 * n :]
+        defects, qm, vm = hermite_simpson(q0, v0, q1, v1, a0, am, a1, dt)
+        rnea = self.sym[c].rnea
+
+        def residual(q, v, a):
+            r = rnea(q, v, a) - ca.vertcat(ca.SX.zeros(nb), u)
+            if link_on:
+                r = r - self._link_terms(c, q, v, k, L0)[2]
+            return r
+
+        eq = ca.vertcat(defects, residual(q0, v0, a0), residual(qm, vm, am), residual(q1, v1, a1))
+        if link_on:
+            Lm, Tm, _ = self._link_terms(c, qm, vm, k, L0)
+            taut = ca.vertcat(Lm - L0, Tm)
+        else:
+            taut = ca.SX.zeros(0)
+        return ca.Function(
+            f"colloc_{c.name}_{int(link_on)}",
+            [x0, x1, A, u, dt, k, L0],
+            [eq, taut],
+            ["x0", "x1", "a", "u", "dt", "k", "L0"],
+            ["eq", "taut"],
+        )
 
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
@@ -373,6 +470,7 @@ class JumpOcp:
         w, lbw, ubw = [], [], []
         g, lbg, ubg = [], [], []
         self.slices = []
+        rec = StructuredNlp()
         k_var = None
         if s.layout != "no_link":
             if s.stiffness_N_per_m is None:
@@ -386,6 +484,14 @@ class JumpOcp:
         else:
             k = ca.MX(0.0)
         self.k_var = k_var
+        # the link's rest length |BC| at activation: a variable, tied to the first link node
+        self.L0_index = None
+        if s.layout != "no_link":
+            self.L0_index = sum(x.numel() for x in w)
+            L0_var = ca.MX.sym("L0")
+            w.append(L0_var)
+            lbw.append([0.0])
+            ubw.append([np.inf])
         lo_q, hi_q = leg.lower_limits_rad, leg.upper_limits_rad
         acts = s.actuators
         mask = acts.actuated_mask
@@ -405,7 +511,6 @@ class JumpOcp:
             gain = a.gear_efficiency * a.gear_ratio
             c0[j] = gain * kt * a.voltage_V / r
             c1[j] = gain * kt * kt * a.gear_ratio / r
-        g_acc = leg.gravity_mps2
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
         prev_end = None
@@ -424,6 +529,10 @@ class JumpOcp:
             durations.append(T)
             start = sum(x.numel() for x in w)
             w += [T, ca.vec(X), ca.vec(U)]
+            colloc = s.transcription == "collocation"
+            if colloc:  # accelerations at the start, middle and end of every interval
+                Acc = ca.MX.sym(f"A{p}", 3 * n, N)
+                w.append(ca.vec(Acc))
             lbw.append([s.phase_duration_bounds_s[0]])
             ubw.append([min(s.phase_duration_bounds_s[1], N * s.max_interval_s)])
             qlo = np.concatenate([[0.0] * nb, lo_q])
@@ -438,10 +547,17 @@ class JumpOcp:
             uhi = np.tile(np.where(mask, tau_cap, 0.0), N)
             lbw.append(ulo)
             ubw.append(uhi)
+            if colloc:
+                lbw.append(np.full(3 * n * N, -np.inf))
+                ubw.append(np.full(3 * n * N, np.inf))
             self.slices.append({"start": start, "n": n, "contact": c, "link": link_on})
             if link_on and t_before_link is None:
                 t_before_link = sum(durations[:-1], ca.MX(0.0))
-                L0 = fns["length"](X[:, 0])
+                L0 = L0_var
+                (length0,) = rec.call(fns["length"], 1, X[:, 0])
+                g.append(L0_var - length0)
+                lbg.append([0.0])
+                ubg.append([0.0])
             # start / continuity
             if prev_end is None and s.free_squat_knee_range_rad is not None:
                 q0, klo_khi = X[:n, 0], s.free_squat_knee_range_rad
@@ -453,11 +569,13 @@ class JumpOcp:
                 ubg.append([klo_khi[1]])
                 # a posture the actuators can hold: gravity torques within the stall torques
                 # (zero where a joint has no actuator), COM over the foot
-                tau_g = self.sym[Contact.FLAT_FOOT].rnea(q0, ca.DM.zeros(n), ca.DM.zeros(n))
+                (tau_g,) = rec.call(
+                    self.sym[Contact.FLAT_FOOT].rnea, 1, q0, ca.DM.zeros(n), ca.DM.zeros(n)
+                )
                 g.append(tau_g)
                 lbg.append(np.where(mask, -tau_cap, 0.0))
                 ubg.append(np.where(mask, tau_cap, 0.0))
-                com0 = self.sym[Contact.FLIGHT].com(ca.vertcat(ca.DM.zeros(3), q0))
+                (com0,) = rec.call(self.sym[Contact.FLIGHT].com, 1, ca.vertcat(ca.DM.zeros(3), q0))
                 g.append(com0[0])
                 lbg.append([float(leg.heel_in_foot[0])])
                 ubg.append([0.0])
@@ -473,23 +591,33 @@ class JumpOcp:
                     g.append(X[:, 0] - ca.vertcat(0, pe[:pn], 0, pe[pn:]))
                 lbg.append(np.zeros(2 * n))
                 ubg.append(np.zeros(2 * n))
-            # dynamics (multiple shooting)
             dt = T / N
-            Xn = fns["step"].map(N)(
-                X[:, :N], U, ca.repmat(dt, 1, N), ca.repmat(k, 1, N), ca.repmat(L0, 1, N)
-            )
-            g.append(ca.vec(Xn - X[:, 1:]))
-            lbg.append(np.zeros(2 * n * N))
-            ubg.append(np.zeros(2 * n * N))
+            if colloc:  # Hermite–Simpson on inverse dynamics; the link taut mid-interval
+                eq, taut = rec.call(fns["colloc"], N, X[:, :N], X[:, 1:], Acc, U, dt, k, L0)
+                g.append(ca.vec(eq))
+                lbg.append(np.zeros(eq.numel()))
+                ubg.append(np.zeros(eq.numel()))
+                if link_on:
+                    g.append(ca.vec(taut))
+                    lbg.append(np.zeros(taut.numel()))
+                    ubg.append(np.full(taut.numel(), np.inf))
+            else:  # multiple shooting
+                (Xn,) = rec.call(fns["step"], N, X[:, :N], U, dt, k, L0)
+                g.append(ca.vec(Xn - X[:, 1:]))
+                lbg.append(np.zeros(2 * n * N))
+                ubg.append(np.zeros(2 * n * N))
             # node constraints at nodes 0..N-1 with their interval's torque, and at node N of the
             # last phase with the last torque (take-off)
             last = p == len(s.phases) - 1
             Xc = ca.horzcat(X[:, :N], X[:, N]) if last else X[:, :N]
             Uc = ca.horzcat(U, U[:, N - 1]) if last else U
             m_nodes = Xc.shape[1]
-            wr, L, Tn, com, vcom = fns["node"].map(m_nodes)(
-                Xc, Uc, ca.repmat(k, 1, m_nodes), ca.repmat(L0, 1, m_nodes)
-            )
+            if colloc:  # the start acceleration of every interval; the end one at take-off
+                Ac = Acc[:n, :]
+                Ac = ca.horzcat(Ac, Acc[2 * n :, N - 1]) if last else Ac
+                wr, L, Tn, com, vcom = rec.call(fns["node_a"], m_nodes, Xc, Ac, k, L0)
+            else:
+                wr, L, Tn, com, vcom = rec.call(fns["node"], m_nodes, Xc, Uc, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
             rows = [fz, mu * fz - fx, mu * fz + fx]
             # trunk within its range (no jack-knife swing), no countermovement (a squat jump)
@@ -512,10 +640,8 @@ class JumpOcp:
                 g.append(ca.vertcat(L[-1] - L0, Tn[-1]))
                 lbg.append(np.zeros(2))
                 ubg.append(np.full(2, np.inf))
-            if link_on:
-                M = fns["mid"].map(N)(
-                    X[:, :N], U, ca.repmat(dt, 1, N), ca.repmat(k, 1, N), ca.repmat(L0, 1, N)
-                )
+            if link_on and not colloc:
+                (M,) = rec.call(fns["mid"], N, X[:, :N], U, dt, k, L0)
                 g.append(ca.vec(M))
                 lbg.append(np.zeros(M.numel()))
                 ubg.append(np.full(M.numel(), np.inf))
@@ -530,25 +656,25 @@ class JumpOcp:
             if N > 1:
                 obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
             if last:
-                g += [fz[-1], vcom[0, -1], fns["momentum"](X[:, N])]
+                (mom,) = rec.call(fns["momentum"], 1, X[:, N])
+                g += [fz[-1], vcom[0, -1], mom]
                 lbg += [[0.0], [0.0], [-s.max_angular_momentum]]
                 ubg += [[0.0], [0.0], [s.max_angular_momentum]]
-                # the joints must be able to stop in flight before their extension limits:
-                # q - q_lo >= v^2 / (2 a_max), a_max = stall torque / joint inertia in the air
-                for j in np.flatnonzero(mask):
-                    qj, vj = X[nb + j, N], X[n + nb + j, N]
-                    g.append(qj - lo_q[j] - vj**2 / (2 * self._stop_accel[j]))
-                    lbg.append([0.0])
-                    ubg.append([np.inf])
-                apex = com[2, -1] + vcom[2, -1] ** 2 / (2 * g_acc)
+                # the joints must be able to stop in flight before their extension limits
+                (margin,) = rec.call(fns["stop"], 1, X[:, N])
+                g.append(margin)
+                lbg.append(np.zeros(margin.numel()))
+                ubg.append(np.full(margin.numel(), np.inf))
+                (apex,) = rec.call(fns["apex"], 1, X[:, N])
+                apex_direct = fns["apex"](X[:, N])
             prev_end = (X[:, N], n)
         if s.activation_time_s is not None:
             g.append(t_before_link)
             lbg.append([s.activation_time_s])
             ubg.append([s.activation_time_s])
-        self.apex_fn = ca.Function("apex", [ca.vertcat(*w)], [apex])
-        f = -apex + s.torque_rate_weight * obj_reg
         wv = ca.vertcat(*w)
+        self.apex_fn = ca.Function("apex", [wv], [apex_direct])
+        f = -apex + s.torque_rate_weight * obj_reg
         self.w = wv
         self.lbw = np.concatenate([np.ravel(x) for x in lbw])
         self.ubw = np.concatenate([np.ravel(x) for x in ubw])
@@ -557,7 +683,9 @@ class JumpOcp:
         self.t_before_link = (
             ca.Function("t_act", [wv], [t_before_link]) if t_before_link is not None else None
         )
-        self.nlp = {"x": wv, "f": f, "g": ca.vertcat(*g)}
+        # exact derivatives assembled from each function's own (see ocp.structured)
+        self.nlp, derivatives = rec.finalize(wv, f, ca.vertcat(*g))
+        self.derivatives = derivatives
         ipopt = {
             "print_level": 0,
             "max_iter": s.max_iter,
@@ -567,7 +695,7 @@ class JumpOcp:
             "sb": "yes",
         }
         ipopt.update(dict(s.ipopt_options))
-        opts = {"ipopt": ipopt, "print_time": False, "expand": s.expand}
+        opts = {"ipopt": ipopt, "print_time": False, "expand": s.expand, **derivatives}
         if self.compiled:
             opts.pop("expand", None)
             self.solver = ca.nlpsol("jump", "ipopt", str(self._compiled_library(opts)), opts)
@@ -662,8 +790,28 @@ class JumpOcp:
             x[i0] = T
             x[i0 + 1 : i0 + 1 + X.size] = X.T.ravel()
             x[i0 + 1 + X.size : i0 + 1 + X.size + U.size] = U.T.ravel()
+            if sl["link"] and self.L0_index is not None and x[self.L0_index] == 0.0:
+                fn = self._phase_functions(c, True)["length"]
+                x[self.L0_index] = float(fn(X[:, 0]))  # |BC| at the guessed activation
+            if s.transcription == "collocation":
+                # accelerations of the guessed states under the guessed torques (link left out)
+                A = self._guess_accelerations(c, X, U)
+                j0 = i0 + 1 + X.size + U.size
+                x[j0 : j0 + A.size] = A.T.ravel()
             t_start += T
         return np.clip(x, self.lbw, self.ubw)
+
+    def _guess_accelerations(self, c: Contact, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Start, middle and end accelerations per interval (3n × N) by Pinocchio's ABA."""
+        model, data = self.leg.models[c], self.leg.datas[c]
+        n, nb = model.nv, self.leg.n_base(c)
+        out = np.zeros((3 * n, U.shape[1]))
+        for i in range(U.shape[1]):
+            tau = np.concatenate([np.zeros(nb), U[:, i]])
+            a0 = pin.aba(model, data, X[:n, i], X[n:, i], tau)
+            a1 = pin.aba(model, data, X[:n, i + 1], X[n:, i + 1], tau)
+            out[:, i] = np.concatenate([a0, 0.5 * (a0 + a1), a1])
+        return out
 
     # ------------------------------------------------------------ solve
     def solve(self, x0: np.ndarray) -> OcpSolution:

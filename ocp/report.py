@@ -9,7 +9,7 @@ import numpy as np
 from jumpctl.model import Contact, LegModel
 from jumpctl.results import write_npz_atomic, write_result
 
-from .problem import OcpSolution
+from .problem import TRANSCRIPTIONS, OcpSolution
 
 __all__ = ["solution_summary", "write_solution"]
 
@@ -77,7 +77,7 @@ def solution_summary(
                 "build_time_s": sol.build_time_s,
                 "solve_time_s": sol.solve_time_s,
                 "nodes_per_phase": sol.settings.nodes_per_phase,
-                "transcription": "multiple shooting, RK4",
+                "transcription": TRANSCRIPTIONS[sol.settings.transcription],
             },
             "replay": {
                 "jump_height_m": replay.summary["jump_height_m"],

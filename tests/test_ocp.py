@@ -262,3 +262,135 @@ def test_stiff_human_link_stays_taut_between_nodes():
     )
     assert sol.stiffness_N_per_m > 1e5  # a stiff link is engaged
     assert dynamics_gaps(LegModel(urdf), sol) < 0.05
+
+
+# ------------------------------------------------------------------ collocation and derivatives
+def test_hermite_simpson_is_exact_for_ballistic_flight():
+    """A cubic in time (constant jerk, here constant acceleration) satisfies the defects."""
+    from ocp.transcription import hermite_simpson
+
+    g, dt, q0, v0 = 9.81, 0.37, 0.3, 2.0
+    q1, v1 = q0 + v0 * dt - 0.5 * g * dt**2, v0 - g * dt
+    d, qm, vm = hermite_simpson(q0, v0, q1, v1, -g, -g, -g, dt)
+    assert np.abs(np.array(ca.DM(d))).max() < 1e-12
+    assert float(qm) == pytest.approx(q0 + v0 * dt / 2 - 0.5 * g * (dt / 2) ** 2, abs=1e-12)
+    assert float(vm) == pytest.approx(v0 - g * dt / 2, abs=1e-12)
+
+
+def test_collocation_point_mass_thrown_to_maximal_apex():
+    """The closed-form optimum of the point-mass throw, with Hermite-Simpson collocation."""
+    from ocp.transcription import collocation_function
+
+    m, g, Fmax, d, N = 2.0, 9.81, 60.0, 0.3, 20
+    col = collocation_function("pm", lambda q, v, a, u, p: m * a - (u[0] - m * g), 1, 1)
+    X = ca.MX.sym("X", 2, N + 1)
+    A = ca.MX.sym("A", 3, N)
+    U = ca.MX.sym("U", 1, N)
+    T = ca.MX.sym("T")
+    eq = col.map(N)(X[:, :N], X[:, 1:], A, U, ca.repmat(T / N, 1, N), ca.MX.zeros(0, N))
+    w = ca.vertcat(T, ca.vec(X), ca.vec(A), ca.vec(U))
+    apex = X[0, N] + X[1, N] ** 2 / (2 * g)
+    solver = ca.nlpsol(
+        "pm",
+        "ipopt",
+        {"x": w, "f": -apex, "g": ca.vertcat(ca.vec(eq), X[:, 0])},
+        {"ipopt": {"print_level": 0, "sb": "yes"}, "print_time": False},
+    )
+    lbx = np.concatenate([[0.01], np.tile([0.0, 0.0], N + 1), np.full(3 * N, -1e3), np.zeros(N)])
+    ubx = np.concatenate([[2.0], np.tile([d, 10.0], N + 1), np.full(3 * N, 1e3), np.full(N, Fmax)])
+    x0 = np.concatenate([[0.3], np.tile([0.1, 1.0], N + 1), np.zeros(3 * N), np.full(N, 40.0)])
+    r = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+    assert solver.stats()["success"]
+    assert float(-r["f"]) == pytest.approx(d * Fmax / (m * g), rel=1e-6)
+
+
+@pytest.mark.parametrize("contact", [Contact.FLAT_FOOT, Contact.TOE_PIVOT])
+def test_collocation_residuals_vanish_at_pinocchio_accelerations(leg, contact, rng):
+    """RNEA residuals (with the link) are zero at the accelerations of jumpctl's Plant (ABA)."""
+    from jumpctl.link import LinkParams
+    from jumpctl.simulation import Plant
+
+    ocp = JumpOcp(leg, JumpOcpSettings(layout="toe", nodes=3))
+    col = ocp._phase_functions(contact, True)["colloc"]
+    n, k, dt = leg.models[contact].nv, 8000.0, 0.01
+    plant = Plant(leg, LinkParams(k, ocp.s.damping_N_s_per_m))
+    for _ in range(5):
+        x0 = np.concatenate([rng.uniform(-0.3, 0.6, n), rng.normal(size=n)])
+        x1 = x0 + np.concatenate([rng.normal(scale=0.01, size=n), rng.normal(size=n)])
+        u = rng.normal(scale=5.0, size=3)
+        L0 = plant.link_state(contact, x0[:n], np.zeros(n)).length_m - 0.002  # taut
+        plant.rest_length_m = L0
+        a0 = plant.acceleration(contact, x0[:n], x0[n:], u)
+        a1 = plant.acceleration(contact, x1[:n], x1[n:], u)
+        qm = 0.5 * (x0[:n] + x1[:n]) + dt / 8 * (x0[n:] - x1[n:])
+        vm = 0.5 * (x0[n:] + x1[n:]) + dt / 8 * (a0 - a1)
+        am = plant.acceleration(contact, qm, vm, u)
+        assert plant.link_state(contact, qm, vm).tension_N > 0  # the taut branch
+        eq, _ = col(x0, x1, np.concatenate([a0, am, a1]), u, dt, k, L0)
+        res = np.array(eq).ravel()[2 * n :]
+        assert np.abs(res).max() < 1e-9
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        JumpOcpSettings(layout="flat", nodes=3, free_squat_knee_range_rad=(0.7, 1.9)),
+        JumpOcpSettings(layout="toe", nodes=3, transcription="shooting"),
+        JumpOcpSettings(layout="no_link", nodes=3),
+    ],
+    ids=["collocation-flat-free-squat", "shooting-toe", "collocation-no-link"],
+)
+def test_assembled_derivatives_equal_casadis(leg, rng, settings):
+    """The per-function Jacobian and Lagrangian Hessian equal CasADi's AD of the whole NLP."""
+    ocp = JumpOcp(leg, settings)
+    x, f, g = ocp.nlp["x"], ocp.nlp["f"], ocp.nlp["g"]
+    lam_f, lam_g = ca.MX.sym("lf"), ca.MX.sym("lg", g.numel())
+    ref_j = ca.Function("j", [x], [ca.jacobian(g, x)])
+    ref_h = ca.Function(
+        "h", [x, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0])]
+    )
+    lo = np.where(np.isfinite(ocp.lbw), ocp.lbw, -1.0)
+    hi = np.where(np.isfinite(ocp.ubw), ocp.ubw, 1.0)
+    for _ in range(3):
+        w = rng.uniform(lo, np.maximum(hi, lo))
+        lf, lg = rng.normal(), rng.normal(size=g.numel())
+        j_ref = np.array(ca.densify(ref_j(w)))
+        j = np.array(ca.densify(ocp.derivatives["jac_g"](w, [])[1]))
+        assert np.abs(j - j_ref).max() <= 1e-9 * max(1.0, np.abs(j_ref).max())
+        h_ref = np.array(ca.densify(ref_h(w, lf, lg)))
+        h = np.array(ca.densify(ocp.derivatives["hess_lag"](w, [], lf, lg)))
+        assert np.abs(h - h_ref).max() <= 1e-9 * max(1.0, np.abs(h_ref).max())
+
+
+def test_structured_nlp_rejects_a_nonaffine_input():
+    from jumpctl.exceptions import ModelError
+    from ocp.structured import StructuredNlp
+
+    z = ca.SX.sym("z")
+    fn = ca.Function("sq", [z], [z**2])
+    w = ca.MX.sym("w", 2)
+    rec = StructuredNlp()
+    (y,) = rec.call(fn, 1, ca.sin(w[0]))
+    with pytest.raises(ModelError, match="affine"):
+        rec.finalize(w, y, w[1])
+
+
+def test_transcriptions_reach_the_same_optimum(leg):
+    """Collocation on inverse dynamics and RK4 shooting on forward dynamics: one optimum.
+
+    At the default 15 intervals per phase both discretisation errors are small (at 8 the two
+    differ by 0.5 %, the difference of their truncation errors).
+    """
+    from jumpctl.simulation import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s, a = sim.summary, sim.arrays
+    times = initial_guess_times("flat", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    apex = []
+    for tr in ("collocation", "shooting"):
+        ocp = JumpOcp(leg, JumpOcpSettings(layout="flat", nodes=15, transcription=tr))
+        sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times, 1e4))
+        assert sol.success, (tr, sol.status)
+        assert dynamics_gaps(leg, sol) < 2e-2
+        apex.append(sol.apex_m - leg.standing_com_height_m)
+    assert apex[0] == pytest.approx(apex[1], rel=1e-3)
