@@ -698,7 +698,12 @@ class JumpOcp:
         opts = {"ipopt": ipopt, "print_time": False, "expand": s.expand, **derivatives}
         if self.compiled:
             opts.pop("expand", None)
-            self.solver = ca.nlpsol("jump", "ipopt", str(self._compiled_library(opts)), opts)
+            lib = str(self._compiled_library(opts))
+            # the library holds the generated nlp_jac_g / nlp_hess_l; do not override them
+            # with the interpreted functions
+            for name in derivatives:
+                opts.pop(name)
+            self.solver = ca.nlpsol("jump", "ipopt", lib, opts)
         else:
             self.solver = ca.nlpsol("jump", "ipopt", self.nlp, opts)
 
@@ -734,9 +739,16 @@ class JumpOcp:
             c_file = Path(tmp) / "jump_nlp.c"
             solver.generate_dependencies(c_file.name, {"with_header": False})
             shutil.move(c_file.name, c_file)
+            # the assembled derivatives (nlp_jac_g, nlp_hess_l), which the library must export
+            # for IPOPT to use them
+            cg = ca.CodeGenerator("jump_derivatives.c", {"with_header": False})
+            for fn in self.derivatives.values():
+                cg.add(fn)
+            cg.generate(tmp + os.sep)
             out = Path(tmp) / "jump.so"
             subprocess.run(
-                [cc, "-fPIC", "-shared", "-O1", str(c_file), "-o", str(out)],
+                [cc, "-fPIC", "-shared", "-O1", str(c_file), str(Path(tmp) / "jump_derivatives.c")]
+                + ["-o", str(out)],
                 check=True,
                 capture_output=True,
             )

@@ -1,24 +1,93 @@
 """Benchmark of the default optimal-jump problem: build time, solve time, IPOPT iterations.
 
 Builds the default problem (``flat`` layout: the link engaged while flat-footed, stiffness and
-activation free, 15 intervals per phase) several times and solves it from the simulated-jump
-guess; prints medians. Goal on a 2-core CPU: build < 1 s, solve < 1 s (a benchmark, not a test).
+activation free, 15 intervals per phase, Hermite–Simpson collocation) several times and solves
+it from the simulated-jump guess; prints medians and where IPOPT's time went. Goal on a 2-core
+CPU: build < 1 s, solve < 1 s (a benchmark, not a test).
+
+As a reference measured in the same run, the same problem is also solved with the other
+transcription (RK4 multiple shooting on forward dynamics) and, with ``--casadi-derivatives``,
+with CasADi's own automatic Jacobian and Hessian instead of the assembled ones.
 
 With ``--compiled`` the NLP is generated as C and compiled (cached on disk by a hash of the
-problem): the first build compiles (minutes), later builds load the library.
+problem): the first build compiles, later builds load the library.
 
-Usage: python scripts/bench_ocp.py [--repeat 5] [--layout flat] [--compiled]
+Usage: python scripts/bench_ocp.py [--repeat 5] [--layout flat] [--nodes 15]
+       [--transcription collocation] [--no-reference] [--casadi-derivatives] [--compiled]
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+from dataclasses import replace
 
 from jumpctl.model import LegModel
 from jumpctl.simulation import SimulationConfig, simulate
-from ocp.problem import JumpOcp, JumpOcpSettings
+from ocp.problem import TRANSCRIPTIONS, JumpOcp, JumpOcpSettings
 from ocp.solve import initial_guess_times
+
+_PARTS = ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "nlp_g", "nlp_f")
+
+
+def _run(leg, settings, guess, repeat: int, compiled: bool = False, auto: bool = False) -> dict:
+    builds, solves, iters, heights, parts = [], [], [], [], []
+    arr, times = guess
+    for _ in range(repeat):
+        ocp = JumpOcp(leg, settings, compiled=compiled)
+        if auto:  # CasADi's automatic derivatives of the whole NLP, for reference
+            import time
+
+            import casadi as ca
+
+            t0 = time.perf_counter()
+            opts = {
+                "ipopt": {
+                    "print_level": 0,
+                    "sb": "yes",
+                    "tol": 1e-6,
+                    "acceptable_tol": 1e-4,
+                    "mu_strategy": "adaptive",
+                    "max_iter": settings.max_iter,
+                },
+                "print_time": False,
+            }
+            ocp.solver = ca.nlpsol("auto", "ipopt", ocp.nlp, opts)
+            ocp.build_time_s += time.perf_counter() - t0
+        builds.append(ocp.build_time_s)
+        x0 = ocp.guess_from_trajectory(arr["t"], arr["q"], arr["v"], arr["tau"], times, 10000.0)
+        sol = ocp.solve(x0)
+        solves.append(sol.solve_time_s)
+        iters.append(sol.iterations)
+        heights.append(sol.apex_m - leg.standing_com_height_m)
+        st = ocp.solver.stats()
+        parts.append({p: st.get(f"t_wall_{p}", 0.0) for p in _PARTS})
+    return {
+        "n_w": ocp.n_w,
+        "build": statistics.median(builds),
+        "build_range": (min(builds), max(builds)),
+        "solve": statistics.median(solves),
+        "solve_range": (min(solves), max(solves)),
+        "iterations": iters[0],
+        "status": sol.status,
+        "height": heights[0],
+        "parts": {p: statistics.median(x[p] for x in parts) for p in _PARTS},
+    }
+
+
+def _print(name: str, r: dict, repeat: int, goal: bool) -> None:
+    tail = "   goal < 1 s" if goal else ""
+    print(f"{name}: {r['n_w']} variables")
+    lo, hi = r["build_range"]
+    print(
+        f"  build time : median {r['build']:.3f} s over {repeat} (min {lo:.3f}, max {hi:.3f}){tail}"
+    )
+    lo, hi = r["solve_range"]
+    print(
+        f"  solve time : median {r['solve']:.3f} s over {repeat} (min {lo:.3f}, max {hi:.3f}){tail}"
+    )
+    print(f"  iterations : {r['iterations']} ({r['status']}); jump height {r['height']:.4f} m")
+    print("  in IPOPT's callbacks: " + ", ".join(f"{p} {t:.3f} s" for p, t in r["parts"].items()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,39 +95,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--layout", default="flat", choices=["no_link", "flat", "toe"])
     ap.add_argument("--nodes", type=int, default=15)
+    ap.add_argument("--transcription", default="collocation", choices=sorted(TRANSCRIPTIONS))
+    ap.add_argument("--no-reference", action="store_true", help="skip the other transcription")
+    ap.add_argument(
+        "--casadi-derivatives",
+        action="store_true",
+        help="also solve with CasADi's automatic derivatives of the whole NLP (reference)",
+    )
     ap.add_argument("--compiled", action="store_true", help="benchmark the compiled NLP")
     a = ap.parse_args(argv)
-    settings = JumpOcpSettings(layout=a.layout, nodes=a.nodes)
+    settings = JumpOcpSettings(layout=a.layout, nodes=a.nodes, transcription=a.transcription)
     leg = LegModel(armature_kg_m2=settings.actuators.armature())
     sim = simulate(SimulationConfig(link=None), leg)
     s, arr = sim.summary, sim.arrays
     times = initial_guess_times(a.layout, s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
-    builds, solves, iters, heights = [], [], [], []
-    cold = None
+    guess = (arr, times)
+    print(f"problem: layout {a.layout}, {a.nodes} intervals/phase")
     if a.compiled:
         first = JumpOcp(leg, settings, compiled=True)  # compiles unless cached
-        cold = first.build_time_s
-    for _ in range(a.repeat):
-        ocp = JumpOcp(leg, settings, compiled=a.compiled)
-        builds.append(ocp.build_time_s)
-        x0 = ocp.guess_from_trajectory(arr["t"], arr["q"], arr["v"], arr["tau"], times, 10000.0)
-        sol = ocp.solve(x0)
-        solves.append(sol.solve_time_s)
-        iters.append(sol.iterations)
-        heights.append(sol.apex_m - leg.standing_com_height_m)
-    mode = "compiled C (cached)" if a.compiled else "CasADi virtual machine"
-    print(f"problem: layout {a.layout}, {a.nodes} intervals/phase, {ocp.n_w} variables, {mode}")
-    if cold is not None:
-        print(f"first build : {cold:.3f} s (includes the compilation unless already cached)")
-    print(
-        f"build time  : median {statistics.median(builds):.3f} s over {a.repeat} "
-        f"(min {min(builds):.3f}, max {max(builds):.3f})   goal < 1 s"
-    )
-    print(
-        f"solve time  : median {statistics.median(solves):.3f} s over {a.repeat} "
-        f"(min {min(solves):.3f}, max {max(solves):.3f})   goal < 1 s"
-    )
-    print(f"iterations  : {iters[0]} ({sol.status}); jump height {heights[0]:.4f} m")
+        print(f"first build (compiles unless cached): {first.build_time_s:.3f} s")
+    main_r = _run(leg, settings, guess, a.repeat, compiled=a.compiled)
+    mode = "compiled C" if a.compiled else "CasADi virtual machine"
+    _print(f"{TRANSCRIPTIONS[a.transcription]} ({mode})", main_r, a.repeat, goal=True)
+    if not a.no_reference:
+        other = next(t for t in TRANSCRIPTIONS if t != a.transcription)
+        ref = _run(leg, replace(settings, transcription=other), guess, a.repeat)
+        _print(f"reference, {TRANSCRIPTIONS[other]}", ref, a.repeat, goal=False)
+        print(f"  solve-time ratio reference / default: {ref['solve'] / main_r['solve']:.2f}")
+    if a.casadi_derivatives:
+        auto = _run(leg, settings, guess, a.repeat, auto=True)
+        _print("reference, CasADi's automatic derivatives (MX)", auto, a.repeat, goal=False)
+        print(f"  solve-time ratio reference / default: {auto['solve'] / main_r['solve']:.2f}")
     return 0
 
 

@@ -394,3 +394,24 @@ def test_transcriptions_reach_the_same_optimum(leg):
         assert dynamics_gaps(leg, sol) < 2e-2
         apex.append(sol.apex_m - leg.standing_com_height_m)
     assert apex[0] == pytest.approx(apex[1], rel=1e-3)
+
+
+@pytest.mark.skipif(
+    __import__("shutil").which("cc") is None and __import__("shutil").which("gcc") is None,
+    reason="needs a C compiler",
+)
+def test_compiled_problem_gives_the_interpreted_optimum(leg, tmp_path):
+    """--compile: generated C (NLP and assembled derivatives) reaches the same optimum."""
+    from jumpctl.simulation import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s, a = sim.summary, sim.arrays
+    times = initial_guess_times("toe", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    settings = JumpOcpSettings(layout="toe", nodes=4)
+    sols = []
+    for compiled in (False, True):
+        ocp = JumpOcp(leg, settings, compiled=compiled, cache_dir=tmp_path)
+        sols.append(ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times)))
+    assert list(tmp_path.glob("jump_*.so"))  # the library is cached
+    assert sols[1].success and sols[1].iterations == sols[0].iterations
+    assert sols[1].apex_m == pytest.approx(sols[0].apex_m, rel=1e-9)
