@@ -121,7 +121,7 @@ class JumpOcpSettings:
         transcription: ``"collocation"`` (Hermite–Simpson on inverse dynamics) or ``"shooting"``
             (RK4 on forward dynamics); see the module docstring.
         substeps: RK4 steps per shooting interval (``"shooting"`` only).
-        max_interval_s: Longest shooting interval [s]; bounds every phase to nodes × this, so
+        max_interval_s: Longest interval [s]; bounds every phase to nodes × this, so
             that one RK4 step stays accurate (the optimiser would otherwise exploit the
             integration error of long intervals).
         flight_stop_fraction: Fraction of the ideal deceleration (stall torque over the

@@ -20,7 +20,7 @@ def _link(sol: OcpSolution) -> LinkParams | None:
 
 
 def _intervals(leg: LegModel, sol: OcpSolution):
-    """Yield (i, contact, nb, q, v, plant) per shooting interval, the plant's link set up.
+    """Yield (i, contact, nb, q, v, plant) per interval, the plant's link set up.
 
     The link's rest length is |BC| at the start of its first phase, as in the optimiser.
     """
@@ -38,7 +38,7 @@ def _intervals(leg: LegModel, sol: OcpSolution):
 
 
 def dynamics_gaps(leg: LegModel, sol: OcpSolution, substeps: int = 8) -> float:
-    """Largest state mismatch when each shooting interval is re-integrated with Pinocchio.
+    """Largest state mismatch when each interval is re-integrated with Pinocchio.
 
     Every interval is integrated from its start node with its torque by
     :class:`jumpctl.simulation.Plant` (ABA, RK4 with ``substeps`` steps) and compared with the

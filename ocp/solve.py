@@ -252,7 +252,7 @@ def solve_jump(
         }
         for c, s in zip(cands, sols, strict=True)
     ]
-    # an optimum is only kept if its shooting intervals agree with Pinocchio's integration
+    # an optimum is only kept if its intervals agree with Pinocchio's integration
     gaps = [dynamics_gaps(leg, s) for s in sols]
     for row, gap in zip(table, gaps, strict=True):
         row["dynamics_gap"] = gap

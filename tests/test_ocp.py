@@ -242,7 +242,7 @@ def test_takeoff_angular_momentum_matches_pinocchio(leg, rng):
 
 
 def test_stiff_human_link_stays_taut_between_nodes():
-    """A stiff link must not go slack between shooting nodes (mid-interval taut check)."""
+    """A stiff link must not go slack between nodes (mid-interval taut check)."""
     from jumpctl.human import HumanSubject, human_actuators
     from jumpctl.human_sim import human_leg
     from jumpctl.model import LegModel
