@@ -195,6 +195,46 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--damping", type=_finite, metavar="N_S_PER_M", help="link damping [N s/m]")
     o.add_argument("--out", type=Path, default=Path("runs/solve"), help="output directory")
 
+    la = sub.add_parser(
+        "land",
+        help="optimal landing of a jump (touchdown impact, toe pivot, heel strike, rest)",
+    )
+    la.add_argument(
+        "--from",
+        dest="source",
+        type=Path,
+        default=None,
+        help="result directory of a jump (simulate or solve); default: simulate the chapter's "
+        "controller first",
+    )
+    la.add_argument(
+        "--lead-time",
+        type=_finite,
+        default=0.1,
+        metavar="S",
+        help="the optimiser takes over this long before the jump's touchdown [s] (default 0.1)",
+    )
+    la.add_argument(
+        "--objective",
+        choices=("peak_force", "effort"),
+        default="peak_force",
+        help="minimise the peak ground force (impacts as impulse / impact time) or the torque "
+        "effort",
+    )
+    la.add_argument(
+        "--impact-duration",
+        type=_finite,
+        default=0.01,
+        metavar="S",
+        help="an impact counts as its impulse spread over this time [s] (default 0.01)",
+    )
+    la.add_argument("--torque-limit", type=_finite, metavar="NM", help="cap every joint torque")
+    la.add_argument("--supply-voltage", type=_finite, metavar="V", help="motor supply voltage [V]")
+    la.add_argument(
+        "--friction", type=_finite, default=0.8, help="friction coefficient (default 0.8)"
+    )
+    la.add_argument("--out", type=Path, default=Path("runs/land"))
+
     v = sub.add_parser("view", help="play a result in the meshcat viewer, or export HTML")
     v.add_argument("result", type=Path, help="result directory (summary.json + trajectory.npz)")
     v.add_argument("--model", help="expected model name (error if the result is of another)")
@@ -383,6 +423,57 @@ def _solve(a: argparse.Namespace) -> int:
     return 0
 
 
+def _land(a: argparse.Namespace) -> int:
+    from ocp.landing import LandingSettings, land_jump, solution_arrays
+
+    from .model import LegModel
+    from .results import load_result, write_npz_atomic
+
+    if a.lead_time <= 0:
+        raise ParameterError("--lead-time", a.lead_time, "must be > 0 [s]")
+    if a.impact_duration <= 0:
+        raise ParameterError("--impact-duration", a.impact_duration, "must be > 0 [s]")
+    acts = default_actuators(torque_limit_Nm=a.torque_limit, supply_voltage_V=a.supply_voltage)
+    if a.source is not None:
+        summary, arrays = load_result(a.source)
+        if summary.get("model") != "biarticular_leg":
+            raise ParameterError(
+                "--from",
+                str(a.source),
+                f"is a '{summary.get('model')}' result; landing is "
+                "solved for the robot (biarticular_leg)",
+            )
+    else:
+        jump = simulate(SimulationConfig(actuators=acts, friction_coefficient=a.friction))
+        summary, arrays = jump.summary, jump.arrays
+    settings = LandingSettings(
+        actuators=acts,
+        friction_coefficient=a.friction,
+        objective=a.objective,
+        impact_duration_s=a.impact_duration,
+    )
+    leg = LegModel(armature_kg_m2=acts.armature())
+    out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)
+    write_npz_atomic(Path(a.out) / "landing_solution.npz", solution_arrays(sol))
+    write_result(a.out, out_summary, out_arrays)
+    L = out_summary["landing"]
+    if not sol.success:
+        print(
+            f"jumpctl: error: IPOPT did not find an optimal landing ({sol.status} after "
+            f"{sol.iterations} iterations; saved to {a.out}, marked not optimal)",
+            file=sys.stderr,
+        )
+        return 1
+    r = L["replay"]
+    print(
+        f"optimal landing: peak ground force {L['plan']['peak_grf_body_weights']:.2f} body "
+        f"weights planned, {r['peak_grf_body_weights']:.2f} replayed; replay ends: {r['end']}"
+        + (f" at {r['rest_time_s']:.3f} s" if r["rest_time_s"] is not None else "")
+        + f"; {sol.status} in {sol.iterations} iterations -> {a.out}"
+    )
+    return 0
+
+
 def _view(a: argparse.Namespace) -> int:
     import time
     import webbrowser
@@ -435,6 +526,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _solve(args)
         if args.command == "view":
             return _view(args)
+        if args.command == "land":
+            return _land(args)
         if args.command == "report":
             from .report import write_report
             from .report_sweep import is_sweep_dir, write_sweep_report

@@ -70,6 +70,8 @@ from .transcription import hermite_simpson, rk4_step
 __all__ = [
     "JumpOcpSettings",
     "JumpOcp",
+    "PhaseLibrary",
+    "actuator_lines",
     "LAYOUTS",
     "TRANSCRIPTIONS",
     "OcpSolution",
@@ -96,6 +98,31 @@ LAYOUTS: dict[str, tuple[tuple[Contact, bool], ...]] = {
     "flat": ((Contact.FLAT_FOOT, False), (Contact.FLAT_FOOT, True), (Contact.TOE_PIVOT, True)),
     "toe": ((Contact.FLAT_FOOT, False), (Contact.TOE_PIVOT, False), (Contact.TOE_PIVOT, True)),
 }
+
+
+def actuator_lines(acts: ActuatorSet):
+    """The actuator model as the NLP's linear constraints.
+
+    Returns:
+        (mask, tau_cap, vmax, c0, c1): which joints have a motor; the stall torques [N·m]
+        (0 without motor); the no-load speeds [rad/s] (50 without motor); and the torque–speed
+        lines hi(ω) = c0 − c1 ω, lo(ω) = −c0 − c1 ω from the supply voltage [N·m, N·m·s].
+    """
+    mask = acts.actuated_mask
+    vmax = np.array(
+        [a.no_load_speed_rad_per_s if a is not None else 50.0 for a in acts.joints.values()]
+    )
+    tau_cap = np.array([a.stall_torque_Nm if a is not None else 0.0 for a in acts.joints.values()])
+    c0, c1 = np.zeros(3), np.zeros(3)
+    for j, a in enumerate(acts.joints.values()):
+        if a is None:
+            continue
+        mtr = a.motor
+        kt, r = mtr.torque_constant_Nm_per_A, mtr.terminal_resistance_ohm
+        gain = a.gear_efficiency * a.gear_ratio
+        c0[j] = gain * kt * a.voltage_V / r
+        c1[j] = gain * kt * kt * a.gear_ratio / r
+    return mask, tau_cap, vmax, c0, c1
 
 
 @dataclass(frozen=True)
@@ -252,35 +279,24 @@ class OcpSolution:
     x: np.ndarray
 
 
-class JumpOcp:
-    """Builds the NLP of one setting; ``solve(guess)`` runs IPOPT.
+class PhaseLibrary:
+    """The SX functions of the phases (collocation intervals, node wrenches, link, ...).
+
+    Each is built once per (contact, link engaged) and cached; shared by :class:`JumpOcp` and
+    the landing problem (:mod:`ocp.landing`).
 
     Args:
         leg: Leg model carrying the actuators' armature.
-        settings: Problem settings.
-        compiled: Generate C code for the NLP and compile it (the first build of a problem
-            takes minutes; later builds load the cached library and solve several times
-            faster).
-        cache_dir: Where compiled problems are kept (default :func:`default_cache_dir`).
+        settings: Problem settings (transcription, damping, actuators, stopping margin).
     """
 
-    def __init__(
-        self,
-        leg: LegModel,
-        settings: JumpOcpSettings,
-        compiled: bool = False,
-        cache_dir: str | Path | None = None,
-    ) -> None:
-        t0 = time.perf_counter()
+    def __init__(self, leg: LegModel, settings: JumpOcpSettings) -> None:
         self.leg = leg
         self.s = settings
-        self.compiled = compiled
-        self.cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
         self.sym = {
             c: SymbolicModel(leg.models[c])
             for c in (Contact.FLAT_FOOT, Contact.TOE_PIVOT, Contact.FLIGHT)
         }
-        self.q_squat = squat_posture(leg, settings.squat)
         stall = np.array(
             [
                 a.stall_torque_Nm if a is not None else 0.0
@@ -288,8 +304,10 @@ class JumpOcp:
             ]
         )
         self._stop_accel = joint_stop_deceleration(leg, stall, settings.flight_stop_fraction)
-        self._build()
-        self.build_time_s = time.perf_counter() - t0
+
+    def phase_functions(self, c: Contact, link_on: bool) -> dict[str, ca.Function]:
+        """The Functions of one phase kind (contact, link engaged), built once and cached."""
+        return self._phase_functions(c, link_on)
 
     # ------------------------------------------------------------ SX pieces
     def _link_fn(self, c: Contact) -> ca.Function:
@@ -463,6 +481,34 @@ class JumpOcp:
             ["eq", "taut"],
         )
 
+
+class JumpOcp(PhaseLibrary):
+    """Builds the NLP of one setting; ``solve(guess)`` runs IPOPT.
+
+    Args:
+        leg: Leg model carrying the actuators' armature.
+        settings: Problem settings.
+        compiled: Generate C code for the NLP and compile it (the first build of a problem
+            takes minutes; later builds load the cached library and solve several times
+            faster).
+        cache_dir: Where compiled problems are kept (default :func:`default_cache_dir`).
+    """
+
+    def __init__(
+        self,
+        leg: LegModel,
+        settings: JumpOcpSettings,
+        compiled: bool = False,
+        cache_dir: str | Path | None = None,
+    ) -> None:
+        t0 = time.perf_counter()
+        super().__init__(leg, settings)
+        self.compiled = compiled
+        self.cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
+        self.q_squat = squat_posture(leg, settings.squat)
+        self._build()
+        self.build_time_s = time.perf_counter() - t0
+
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
         s, leg = self.s, self.leg
@@ -493,24 +539,7 @@ class JumpOcp:
             lbw.append([0.0])
             ubw.append([np.inf])
         lo_q, hi_q = leg.lower_limits_rad, leg.upper_limits_rad
-        acts = s.actuators
-        mask = acts.actuated_mask
-        vmax = np.array(
-            [a.no_load_speed_rad_per_s if a is not None else 50.0 for a in acts.joints.values()]
-        )
-        tau_cap = np.array(
-            [a.stall_torque_Nm if a is not None else 0.0 for a in acts.joints.values()]
-        )
-        # torque-speed line: hi(w) = c0 - c1 w, lo(w) = -c0 - c1 w
-        c0, c1 = np.zeros(3), np.zeros(3)
-        for j, a in enumerate(acts.joints.values()):
-            if a is None:
-                continue
-            mtr = a.motor
-            kt, r = mtr.torque_constant_Nm_per_A, mtr.terminal_resistance_ohm
-            gain = a.gear_efficiency * a.gear_ratio
-            c0[j] = gain * kt * a.voltage_V / r
-            c1[j] = gain * kt * kt * a.gear_ratio / r
+        mask, tau_cap, vmax, c0, c1 = actuator_lines(s.actuators)
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
         prev_end = None

@@ -38,6 +38,10 @@ class TrajectoryTracker:
         tau_ff: Optional feedforward torques (n × 3) [N·m], held from each sample to the next
             (the optimiser's piecewise-constant torques). With it the law is
             τ = τ_ff + H_new (K_p e + K_d ė); without it the full computed torque of eq. (25).
+        track_in_flight: Follow the reference in flight too (a landing plans the flight) instead
+            of holding the posture.
+        hold_final: After the reference ends in stance, hold its last posture (computed torque
+            with K_p, K_d) instead of only damping the joints.
     """
 
     def __init__(
@@ -54,6 +58,8 @@ class TrajectoryTracker:
         hold_kp: float = 400.0,
         limit_margin_rad: float = 0.05,
         tau_ff=None,
+        track_in_flight: bool = False,
+        hold_final: bool = False,
     ) -> None:
         self.leg = leg
         self.mask = np.asarray(actuated_mask, bool)
@@ -69,6 +75,8 @@ class TrajectoryTracker:
             raise ParameterError("tau_ff", self.tau_ff.shape, f"must have shape ({self.t.size}, 3)")
         self.kp, self.kd, self.brake_kd, self.hold_kp = kp, kd, brake_kd, hold_kp
         self.margin = limit_margin_rad
+        self.track_in_flight = bool(track_in_flight)
+        self.hold_final = bool(hold_final)
         self.mode = Mode.PUSH
         self.hold: np.ndarray | None = None
 
@@ -88,7 +96,15 @@ class TrajectoryTracker:
             t.H, t.C + t.g - known_force, np.zeros(model.nv), passive
         )
         qj, vj = q[nb:], v[nb:]
-        if contact == Contact.FLIGHT or time_s > self.t[-1]:
+        in_ref = time_s <= self.t[-1]
+        track = in_ref and (contact != Contact.FLIGHT or self.track_in_flight)
+        if self.hold_final and not in_ref and contact != Contact.FLIGHT:
+            self.mode = Mode.BRAKE
+            acc = self.kp * (self.q[-1] - qj) - self.kd * vj
+            tau = np.zeros(3)
+            tau[self.mask] = H_new @ acc[self.mask] + b_new
+            return ControlOutput(tau, self.mode, float("nan"))
+        elif not track:
             if contact == Contact.FLIGHT and self.mode != Mode.FLIGHT:
                 self.mode = Mode.FLIGHT
                 lo, hi = self.leg.lower_limits_rad, self.leg.upper_limits_rad

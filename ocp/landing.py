@@ -1,0 +1,697 @@
+"""The optimal landing: from a flight state to rest on the flat foot.
+
+The chapter models the touchdown impact but stops there.
+
+Phases, each with its own free duration and Hermite–Simpson collocation on inverse dynamics
+(as in :mod:`ocp.problem`; no biarticular link — the wire is released at take-off):
+
+1. **flight** (6-DOF air model): the leg may reposition its joints before touchdown (angular
+   momentum about the COM is conserved by the dynamics); ends when the toe reaches the ground
+   with the heel above it (foot pitch ≥ 0);
+2. **touchdown impact** at the toe, eq. (18) with the toe rows of eq. (19), written without a
+   mass-matrix inverse: the impulse acts on the toe's x and z only, so the other rows of the
+   generalised momentum are conserved, ``(H v⁺ − H v⁻)[2:] = 0`` with the toe at rest after it;
+   the impulse ``(H v⁺ − H v⁻)[:2]`` must push (Λz ≥ 0) and stay in the friction cone;
+3. **toe pivot** (foot pitch passive) until the heel reaches the ground;
+4. **heel strike**: the foot pitch stops, the joints' momentum rows are conserved, and the
+   generalised impulse on the foot pitch must push;
+5. **flat foot** until rest: zero velocity and zero acceleration at the end (a static posture
+   the motors hold, centre of pressure within the foot).
+
+Every stance node keeps the normal force ≥ 0, the friction cone and (flat foot) the centre of
+pressure between heel and toe, at both ends of every interval; the actuator model is the
+push-off's (torque–speed line, stall torque, reflected rotor inertia); joint and speed limits;
+the trunk within its range.
+
+Objective ``"peak_force"`` (default): the largest vertical ground force (an epigraph
+variable), where each rigid impact counts as its impulse spread over ``impact_duration_s``
+(the impulses depend on the touchdown posture and velocity, which the flight phase chooses;
+a rigid model gives an impact no duration, so some such rating is needed, and it is a
+parameter), plus a small torque-effort term; ``"effort"``: Σ |τ|² Δt.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from jumpctl.actuators import ActuatorSet, default_actuators
+from jumpctl.controllers import TrajectoryTracker
+from jumpctl.exceptions import ParameterError
+from jumpctl.landing import LandingConfig, simulate_landing
+from jumpctl.model import Contact, LegModel
+from jumpctl.posture import SquatSpec, squat_posture
+from jumpctl.simulation import Plant, SimulationResult
+
+from .problem import JumpOcpSettings, PhaseLibrary, actuator_lines
+from .structured import StructuredNlp
+
+__all__ = [
+    "LandingSettings",
+    "LandingOcp",
+    "LandingSolution",
+    "OBJECTIVES",
+    "landing_start",
+    "landing_reference",
+    "replay_landing",
+    "land_jump",
+    "solution_arrays",
+    "impact_functions",
+]
+
+OBJECTIVES = ("peak_force", "effort")
+_PHASES = (Contact.FLIGHT, Contact.TOE_PIVOT, Contact.FLAT_FOOT)
+
+
+@dataclass(frozen=True)
+class LandingSettings:
+    """Settings of one optimal-landing problem.
+
+    Attributes:
+        nodes: Intervals of the flight, toe-pivot and flat-foot phases.
+        actuators: Motors and gears.
+        friction_coefficient: μ (ground and impulses).
+        objective: ``"peak_force"`` or ``"effort"``.
+        impact_duration_s: A rigid impact is rated as its impulse spread over this time [s]
+            (the peak-force objective counts Λ/Δt of both impacts; without it the optimiser
+            would land on a straight leg and let the impact stop the body).
+        effort_weight: Weight of Σ |τ|² Δt [1/(N·m²·s)] (the objective with ``"effort"``;
+            a regularisation with ``"peak_force"``, in N per N²·m²·s).
+        torque_rate_weight: Weight of Σ |Δτ|² between intervals.
+        duration_bounds_s: (min, max) duration of each phase [s].
+        cop_margin_m: The centre of pressure stays this far inside heel and toe while
+            flat-footed [m] (a plan on the edge makes the replay's heel tap).
+        max_interval_s: Longest interval [s]; caps each phase at nodes × this (long intervals
+            let the optimiser feed on discretisation error, e.g. a flight whose COM is not
+            ballistic between collocation points). Start the problem shortly before touchdown
+            (see :func:`landing_start`).
+        trunk_pitch_range_rad: (min, max) trunk pitch in the world [rad].
+        final_posture: Squat posture of the guess's end (the optimiser chooses the real one).
+        max_iter: IPOPT iteration limit.
+        urdf_path: Model URDF (None: the shipped robot).
+    """
+
+    nodes: tuple[int, int, int] = (12, 8, 40)
+    actuators: ActuatorSet = field(default_factory=default_actuators)
+    friction_coefficient: float = 0.8
+    objective: str = "peak_force"
+    impact_duration_s: float = 0.01
+    effort_weight: float = 1e-3
+    torque_rate_weight: float = 1e-2
+    duration_bounds_s: tuple[tuple[float, float], ...] = ((0.0, 1.0), (0.002, 0.15), (0.05, 0.8))
+    max_interval_s: float = 0.01
+    cop_margin_m: float = 0.01
+    trunk_pitch_range_rad: tuple[float, float] = (math.radians(-10.0), math.radians(60.0))
+    final_posture: SquatSpec = field(default_factory=SquatSpec)
+    max_iter: int = 1000
+    urdf_path: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise ParameterError("objective", self.objective, f"must be one of {OBJECTIVES}")
+        if len(self.nodes) != 3 or not all(isinstance(n, int) and n >= 2 for n in self.nodes):
+            raise ParameterError("nodes", self.nodes, "need three integers >= 2")
+        if not (math.isfinite(self.friction_coefficient) and self.friction_coefficient > 0):
+            raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
+        if not (math.isfinite(self.impact_duration_s) and self.impact_duration_s > 0):
+            raise ParameterError("impact_duration_s", self.impact_duration_s, "must be > 0 [s]")
+        for name in ("effort_weight", "torque_rate_weight"):
+            val = getattr(self, name)
+            if not (math.isfinite(val) and val >= 0):
+                raise ParameterError(name, val, "must be a finite number >= 0")
+        for lo, hi in self.duration_bounds_s:
+            if not (0 <= lo < hi and math.isfinite(hi)):
+                raise ParameterError(
+                    "duration_bounds_s", self.duration_bounds_s, "need 0 <= min < max"
+                )
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
+
+
+@dataclass
+class LandingSolution:
+    """Result of one landing solve.
+
+    Attributes:
+        settings: The problem's settings.
+        success: IPOPT reported success.
+        status: IPOPT's return status string.
+        iterations: IPOPT iterations.
+        build_time_s: Time to build the NLP [s].
+        solve_time_s: Time in IPOPT [s].
+        peak_force_N: Largest vertical ground force between the impacts [N].
+        effort_N2m2s: Σ |τ|² Δt [N²·m²·s].
+        touchdown_impulse_Ns: Toe impulse (x, z) at touchdown [N·s].
+        heel_impulse_Nms: Generalised impulse on the foot pitch at the heel strike [N·m·s].
+        durations_s: Phase durations [s].
+        t: Node times [s] per phase (list of arrays, N+1 each; boundaries repeated).
+        q6: Air configurations per phase (list of (N+1) × 6).
+        v6: Air velocities per phase (after the impact at a phase's first node).
+        tau: Interval torques per phase (list of N × 3) [N·m].
+        x: Raw decision vector.
+    """
+
+    settings: LandingSettings
+    success: bool
+    status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    peak_force_N: float
+    effort_N2m2s: float
+    touchdown_impulse_Ns: np.ndarray
+    heel_impulse_Nms: float
+    durations_s: list[float]
+    t: list[np.ndarray]
+    q6: list[np.ndarray]
+    v6: list[np.ndarray]
+    tau: list[np.ndarray]
+    x: np.ndarray
+
+
+def impact_functions(lib: PhaseLibrary):
+    """SX functions of the impacts, the heel height and the effort (see the module docstring).
+
+    Args:
+        lib: The phase library (symbolic models).
+
+    Returns:
+        (touchdown, heel_strike, heel_height, effort): ``touchdown(q6, v⁻, v⁺₄)`` →
+        (momentum gap [4], toe impulse [2]); ``heel_strike(q4, v⁻, v⁺₃)`` → (momentum gap [3],
+        pitch impulse [1]); ``heel_height(q6)``; ``effort(u, dt)`` = dt |u|².
+    """
+    air = lib.sym[Contact.FLIGHT]
+    toe = lib.sym[Contact.TOE_PIVOT]
+    q6, v6, v4 = ca.SX.sym("q6", 6), ca.SX.sym("v6", 6), ca.SX.sym("v4", 4)
+    z6 = ca.SX.zeros(6)
+    # H v = rnea(q, 0, v) - rnea(q, 0, 0): generalised momentum without a mass matrix
+    g6 = air.rnea(q6, z6, z6)
+    dh = (air.rnea(q6, z6, ca.vertcat(0, 0, v4)) - g6) - (air.rnea(q6, z6, v6) - g6)
+    touchdown = ca.Function(
+        "touchdown",
+        [q6, v6, v4],
+        [dh[2:], dh[:2]],
+        ["q6", "v_minus", "v_plus"],
+        ["momentum_gap", "impulse"],
+    )
+    q4, w4, v3 = ca.SX.sym("q4", 4), ca.SX.sym("w4", 4), ca.SX.sym("v3", 3)
+    z4 = ca.SX.zeros(4)
+    g4 = toe.rnea(q4, z4, z4)
+    dh4 = (toe.rnea(q4, z4, ca.vertcat(0, v3)) - g4) - (toe.rnea(q4, z4, w4) - g4)
+    heel = ca.Function(
+        "heel_strike",
+        [q4, w4, v3],
+        [dh4[1:], dh4[:1]],
+        ["q4", "v_minus", "v_plus"],
+        ["momentum_gap", "impulse"],
+    )
+    heel_z = ca.Function("heel_height", [q6], [air.frame_position("heel")(q6)[2]], ["q6"], ["z"])
+    u, dt = ca.SX.sym("u", 3), ca.SX.sym("dt")
+    effort = ca.Function("effort", [u, dt], [dt * ca.sumsqr(u)], ["u", "dt"], ["e"])
+    return touchdown, heel, heel_z, effort
+
+
+class LandingOcp:
+    """Builds the landing NLP from a flight state; ``solve()`` runs IPOPT.
+
+    Args:
+        leg: Leg model carrying the actuators' armature.
+        q6: Start configuration in the air (toe x, toe z, pitch, ankle, knee, hip).
+        v6: Start velocity.
+        settings: Problem settings.
+    """
+
+    def __init__(
+        self, leg: LegModel, q6: np.ndarray, v6: np.ndarray, settings: LandingSettings
+    ) -> None:
+        t0 = time.perf_counter()
+        self.leg, self.s = leg, settings
+        self.q0 = np.asarray(q6, float).copy()
+        self.v0 = np.asarray(v6, float).copy()
+        if self.q0.shape != (6,) or self.v0.shape != (6,):
+            raise ParameterError("start state", (self.q0.shape, self.v0.shape), "need 6-vectors")
+        if not (np.all(np.isfinite(self.q0)) and np.all(np.isfinite(self.v0))):
+            raise ParameterError("start state", "non-finite", "must be finite")
+        if self.q0[1] <= 0:
+            raise ParameterError("start toe height", float(self.q0[1]), "must be > 0 (in the air)")
+        self.lib = PhaseLibrary(
+            leg,
+            JumpOcpSettings(
+                layout="no_link",
+                actuators=settings.actuators,
+                friction_coefficient=settings.friction_coefficient,
+                urdf_path=settings.urdf_path,
+            ),
+        )
+        self._build()
+        self.build_time_s = time.perf_counter() - t0
+
+    # ------------------------------------------------------------ the NLP
+    def _build(self) -> None:
+        s, leg = self.s, self.leg
+        rec = StructuredNlp()
+        touchdown, heel, heel_z, effort = impact_functions(self.lib)
+        lo_q, hi_q = leg.lower_limits_rad, leg.upper_limits_rad
+        mask, tau_cap, vmax, c0, c1 = actuator_lines(s.actuators)
+        span = -float(leg.heel_in_foot[0])
+        mu = s.friction_coefficient
+        w, lbw, ubw, g, lbg, ubg = [], [], [], [], [], []
+
+        def add_w(sym, lo, hi):
+            start = sum(x.numel() for x in w)
+            w.append(ca.vec(sym))
+            lbw.append(np.ravel(lo))
+            ubw.append(np.ravel(hi))
+            return start
+
+        def add_g(expr, lo, hi):
+            g.append(ca.vec(expr))
+            n = expr.numel()
+            lbg.append(np.broadcast_to(lo, (n,)).astype(float))
+            ubg.append(np.broadcast_to(hi, (n,)).astype(float))
+
+        F_peak = ca.MX.sym("F_peak")
+        self.i_peak = add_w(F_peak, 0.0, np.inf)
+        self.slices = []
+        effort_total, effort_direct, reg = 0, 0, 0
+        prev = None
+        Xs = []
+        for p, c in enumerate(_PHASES):
+            N = s.nodes[p]
+            n, nb = leg.models[c].nv, leg.n_base(c)
+            fns = self.lib.phase_functions(c, False)
+            T = ca.MX.sym(f"T{p}")
+            X = ca.MX.sym(f"X{p}", 2 * n, N + 1)
+            U = ca.MX.sym(f"U{p}", 3, N)
+            A = ca.MX.sym(f"A{p}", 3 * n, N)
+            d_lo, d_hi = s.duration_bounds_s[p]
+            sl = {
+                "contact": c,
+                "n": n,
+                "N": N,
+                "T": add_w(T, d_lo, min(d_hi, N * s.max_interval_s)),
+            }
+            if c == Contact.FLIGHT:
+                qlo = np.concatenate([[-np.inf, 0.0, -math.radians(80.0)], lo_q])
+                qhi = np.concatenate([[np.inf, np.inf, math.radians(80.0)], hi_q])
+                vb = [50.0] * 3
+            else:
+                qlo = np.concatenate([[0.0] * nb, lo_q])
+                qhi = np.concatenate([[math.radians(80.0)] * nb, hi_q])
+                vb = [50.0] * nb
+            vlo, vhi = np.concatenate([-np.array(vb), -vmax]), np.concatenate([vb, vmax])
+            sl["X"] = add_w(
+                X,
+                np.tile(np.concatenate([qlo, vlo]), N + 1),
+                np.tile(np.concatenate([qhi, vhi]), N + 1),
+            )
+            sl["U"] = add_w(
+                U,
+                np.tile(np.where(mask, -tau_cap, 0.0), N),
+                np.tile(np.where(mask, tau_cap, 0.0), N),
+            )
+            sl["A"] = add_w(A, np.full(A.numel(), -np.inf), np.full(A.numel(), np.inf))
+            self.slices.append(sl)
+            dt = T / N
+            # start, impacts and continuity
+            if prev is None:
+                add_g(X[:, 0] - np.concatenate([self.q0, self.v0]), 0.0, 0.0)
+            elif c == Contact.TOE_PIVOT:
+                Xf = prev
+                add_g(X[:4, 0] - Xf[2:6, -1], 0.0, 0.0)  # same posture, toe now fixed
+                gap, imp = rec.call(touchdown, 1, Xf[:6, -1], Xf[6:, -1], X[4:, 0])
+                add_g(gap, 0.0, 0.0)
+                add_g(ca.vertcat(imp[1], mu * imp[1] - imp[0], mu * imp[1] + imp[0]), 0.0, np.inf)
+                add_g(F_peak - imp[1] / s.impact_duration_s, 0.0, np.inf)
+            else:  # heel strike: toe pivot -> flat foot
+                Xt = prev
+                add_g(X[:3, 0] - Xt[1:4, -1], 0.0, 0.0)
+                gap, imp = rec.call(heel, 1, Xt[:4, -1], Xt[4:, -1], X[3:, 0])
+                add_g(gap, 0.0, 0.0)
+                add_g(imp, 0.0, np.inf)
+                # the heel force's impulse is the pitch impulse over the heel's lever arm
+                add_g(F_peak - imp / (span * s.impact_duration_s), 0.0, np.inf)
+            # dynamics
+            eq, _ = rec.call(fns["colloc"], N, X[:, :N], X[:, 1:], A, U, dt, 0.0, 0.0)
+            add_g(eq, 0.0, 0.0)
+            # trunk within its range at every node
+            trunk = ca.DM(leg.trunk_pitch_row[c]).T @ X[:n, :]
+            add_g(trunk, s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1])
+            if c == Contact.FLIGHT:
+                (hz,) = rec.call(heel_z, N + 1, X[:6, :])
+                add_g(hz, 0.0, np.inf)
+                add_g(X[1, N], 0.0, 0.0)  # the toe reaches the ground ...
+                add_g(X[2, N], 0.0, np.inf)  # ... with the heel above it
+            else:
+                # stance: ground wrench at both ends of every interval
+                for Xc, Ac in ((X[:, :N], A[:n, :]), (X[:, 1:], A[2 * n :, :])):
+                    wr, _, _, _, _ = rec.call(fns["node_a"], N, Xc, Ac, 0.0, 0.0)
+                    fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
+                    rows = [fz, mu * fz - fx, mu * fz + fx, F_peak - fz]
+                    if c == Contact.FLAT_FOOT:  # COP inside the foot, with a margin
+                        m = s.cop_margin_m
+                        rows += [my - m * fz, (span - m) * fz - my]
+                    add_g(ca.vertcat(*rows), 0.0, np.inf)
+            if c == Contact.TOE_PIVOT:
+                add_g(X[0, N], 0.0, 0.0)  # the heel reaches the ground
+            if c == Contact.FLAT_FOOT:  # at rest, statically
+                add_g(X[n:, N], 0.0, 0.0)
+                add_g(A[2 * n :, N - 1], 0.0, 0.0)
+            # torque-speed line at both ends of every interval
+            for j in np.flatnonzero(mask):
+                for col in (slice(0, N), slice(1, N + 1)):
+                    wj = X[n + nb + j, col]
+                    add_g(U[j, :] - c0[j] + c1[j] * wj, -np.inf, 0.0)
+                    add_g(-U[j, :] - c0[j] - c1[j] * wj, -np.inf, 0.0)
+            (e,) = rec.call(effort, N, U, dt)
+            effort_total = effort_total + ca.sum2(e)
+            effort_direct = effort_direct + ca.sum2(effort.map(N)(U, ca.repmat(dt, 1, N)))
+            if N > 1:
+                reg = reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+            prev = X
+            Xs.append(X)
+        if s.objective == "peak_force":
+            f = F_peak + s.effort_weight * effort_total + s.torque_rate_weight * reg
+        else:
+            f = s.effort_weight * effort_total + s.torque_rate_weight * reg
+        wv = ca.vertcat(*w)
+        self.w = wv
+        self.lbw, self.ubw = np.concatenate(lbw), np.concatenate(ubw)
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.nlp, self.derivatives = rec.finalize(wv, f, ca.vertcat(*g))
+        # reported quantities as plain functions of w
+        Xf, Xt, Xl = Xs
+        self._report = ca.Function(
+            "report",
+            [wv],
+            [
+                touchdown(Xf[:6, -1], Xf[6:, -1], Xt[4:, 0])[1],
+                heel(Xt[:4, -1], Xt[4:, -1], Xl[3:, 0])[1],
+            ],
+        )
+        self._effort_fn = ca.Function("effort_total", [wv], [effort_direct])
+        ipopt = {
+            "print_level": 0,
+            "max_iter": s.max_iter,
+            "tol": 1e-6,
+            "acceptable_tol": 1e-4,
+            "mu_strategy": "adaptive",
+            "sb": "yes",
+        }
+        opts = {"ipopt": ipopt, "print_time": False, **self.derivatives}
+        self.solver = ca.nlpsol("landing", "ipopt", self.nlp, opts)
+
+    # ------------------------------------------------------------ guess and solve
+    def guess(self, flight_time_scale: float = 1.0, flat_duration_s: float = 0.3) -> np.ndarray:
+        """A start for IPOPT.
+
+        Ballistic flight with the joints held, a quick heel drop on the toe, then a smooth
+        squat to the settings' final posture on the flat foot.
+
+        Args:
+            flight_time_scale: Scale of the ballistic flight time to touchdown.
+            flat_duration_s: Duration of the squat on the flat foot [s].
+        """
+        s, leg = self.s, self.leg
+        x = np.zeros(self.w.numel())
+        g = leg.gravity_mps2
+        z0, vx0, vz0 = self.q0[1], self.v0[0], self.v0[1]
+        Tf = (vz0 + math.sqrt(vz0**2 + 2 * g * z0)) / g * flight_time_scale
+        q_end = squat_posture(leg, s.final_posture)
+        q_td = self.q0[3:]
+        durations = [Tf, 0.03, flat_duration_s]
+        x[self.i_peak] = 3.0 * leg.mass_kg * g
+        for p, sl in enumerate(self.slices):
+            c, N = sl["contact"], sl["N"]
+            T = float(np.clip(durations[p], *s.duration_bounds_s[p]))
+            tn = np.linspace(0.0, T, N + 1)
+            tm = np.linspace(0.0, T, 2 * N + 1)  # nodes and midpoints
+            if c == Contact.FLIGHT:
+
+                def state(t):
+                    q = np.concatenate(
+                        [[self.q0[0] + vx0 * t, z0 + vz0 * t - 0.5 * g * t**2, self.q0[2]], q_td]
+                    )
+                    v = np.array([vx0, vz0 - g * t, 0, 0, 0, 0])
+                    return q, v, np.array([0.0, -g, 0, 0, 0, 0])
+            elif c == Contact.TOE_PIVOT:
+                p0 = max(self.q0[2], 0.0)
+
+                def state(t, p0=p0, T=T):
+                    return (
+                        np.concatenate([[p0 * (1 - t / T)], q_td]),
+                        np.array([-p0 / T, 0, 0, 0]),
+                        np.zeros(4),
+                    )
+            else:
+                dq = q_end - q_td
+
+                def state(t, dq=dq, T=T):
+                    r = t / T
+                    sm, ds, dds = 3 * r**2 - 2 * r**3, 6 * r - 6 * r**2, 6 - 12 * r
+                    return q_td + dq * sm, dq * ds / T, dq * dds / T**2
+
+            X = np.array([np.concatenate(state(t)[:2]) for t in tn]).T
+            accs = [state(t)[2] for t in tm]
+            A = np.array(
+                [np.concatenate([accs[2 * i], accs[2 * i + 1], accs[2 * i + 2]]) for i in range(N)]
+            ).T
+            model, data = leg.models[c], leg.datas[c]
+            nb = leg.n_base(c)
+            U = np.array(
+                [pin.rnea(model, data, *(state(0.5 * (tn[i] + tn[i + 1]))))[nb:] for i in range(N)]
+            ).T
+            x[sl["T"]] = T
+            x[sl["X"] : sl["X"] + X.size] = X.T.ravel()
+            x[sl["U"] : sl["U"] + U.size] = U.T.ravel()
+            x[sl["A"] : sl["A"] + A.size] = A.T.ravel()
+        return np.clip(x, self.lbw, self.ubw)
+
+    def solve(self, x0: np.ndarray | None = None) -> LandingSolution:
+        """Run IPOPT (from :meth:`guess` by default); returns the solution also on failure."""
+        x0 = self.guess() if x0 is None else x0
+        t0 = time.perf_counter()
+        res = self.solver(x0=x0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        solve_time = time.perf_counter() - t0
+        st = self.solver.stats()
+        xs = np.asarray(res["x"]).ravel()
+        imp_td, imp_heel = (np.asarray(v).ravel() for v in self._report(xs))
+        ts, q6s, v6s, taus, durs = [], [], [], [], []
+        t_start, toe = 0.0, np.zeros(2)
+        for sl in self.slices:
+            c, n, N = sl["contact"], sl["n"], sl["N"]
+            T = float(xs[sl["T"]])
+            X = xs[sl["X"] : sl["X"] + 2 * n * (N + 1)].reshape(N + 1, 2 * n)
+            U = xs[sl["U"] : sl["U"] + 3 * N].reshape(N, 3)
+            if c == Contact.FLIGHT:
+                q6, v6 = X[:, :6], X[:, 6:]
+                toe = np.array([X[-1, 0], 0.0])
+            else:
+                nb = self.leg.n_base(c)
+                q6 = np.zeros((N + 1, 6))
+                v6 = np.zeros((N + 1, 6))
+                q6[:, :2] = toe
+                q6[:, 3 - nb :] = X[:, :n]
+                v6[:, 3 - nb :] = X[:, n:]
+            ts.append(t_start + np.linspace(0.0, T, N + 1))
+            q6s.append(q6)
+            v6s.append(v6)
+            taus.append(U)
+            durs.append(T)
+            t_start += T
+        return LandingSolution(
+            settings=self.s,
+            success=bool(st.get("success", False)),
+            status=str(st.get("return_status", "unknown")),
+            iterations=int(st.get("iter_count", -1)),
+            build_time_s=self.build_time_s,
+            solve_time_s=solve_time,
+            peak_force_N=float(xs[self.i_peak]),
+            effort_N2m2s=float(self._effort_fn(xs)),
+            touchdown_impulse_Ns=imp_td,
+            heel_impulse_Nms=float(imp_heel[0]),
+            durations_s=durs,
+            t=ts,
+            q6=q6s,
+            v6=v6s,
+            tau=taus,
+            x=xs,
+        )
+
+
+def landing_start(arrays: dict, lead_time_s: float = 0.1) -> tuple[float, np.ndarray, np.ndarray]:
+    """The flight state ``lead_time_s`` before a simulated jump's touchdown.
+
+    Args:
+        arrays: ``trajectory.npz`` arrays of a jump (``jumpctl simulate`` or ``solve``), whose
+            flight ends at the touchdown (the ``phase`` 3 sample).
+        lead_time_s: How long before the touchdown the optimiser takes over [s].
+
+    Returns:
+        (t, q6, v6) of that sample.
+
+    Raises:
+        ParameterError: the trajectory has no flight or no touchdown.
+    """
+    phase, t = np.asarray(arrays["phase"]), np.asarray(arrays["t"])
+    if not (math.isfinite(lead_time_s) and lead_time_s > 0):
+        raise ParameterError("lead_time_s", lead_time_s, "must be a finite number > 0 [s]")
+    landed = np.flatnonzero(phase == int(Contact.LANDED))
+    flight = np.flatnonzero(phase == int(Contact.FLIGHT))
+    if landed.size == 0 or flight.size == 0:
+        raise ParameterError("trajectory", "phase", "has no flight ending in a touchdown")
+    t_td = float(t[landed[0]])
+    ok = flight[t[flight] <= t_td - lead_time_s + 1e-12]
+    i = int(ok[-1]) if ok.size else int(flight[0])
+    return float(t[i]), np.asarray(arrays["q"][i], float), np.asarray(arrays["v"][i], float)
+
+
+def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
+    """Joint reference at ``dt``: every interval re-integrated from its node with Pinocchio.
+
+    Returns (t, q, v, a, tau): times [s] from the problem's start, joint angles, speeds and
+    accelerations (ankle, knee, hip), and the interval's torque held over it.
+    """
+    plant = Plant(leg, None)
+    ts, qs, vs, as_, taus = [], [], [], [], []
+    for p, c in enumerate(_PHASES):
+        nb = leg.n_base(c)
+        for i in range(len(sol.tau[p])):
+            t0, t1 = sol.t[p][i], sol.t[p][i + 1]
+            q, v = sol.q6[p][i][3 - nb :].copy(), sol.v6[p][i][3 - nb :].copy()
+            n = max(int(np.ceil((t1 - t0) / dt)), 1)
+            h = (t1 - t0) / n
+            for k in range(n):
+                acc = plant.acceleration(c, q, v, sol.tau[p][i])
+                ts.append(t0 + k * h)
+                qs.append(q[nb:].copy())
+                vs.append(v[nb:].copy())
+                as_.append(acc[nb:].copy())
+                taus.append(sol.tau[p][i])
+                q, v = plant.rk4(c, q, v, sol.tau[p][i], h / 2, 2)
+    ts.append(sol.t[-1][-1])
+    qs.append(sol.q6[-1][-1, 3:])
+    vs.append(sol.v6[-1][-1, 3:])
+    as_.append(np.zeros(3))
+    taus.append(sol.tau[-1][-1])
+    t = np.array(ts)
+    keep = np.concatenate([[True], np.diff(t) > 1e-9])  # zero-length phases
+    return tuple(np.array(x)[keep] for x in (ts, qs, vs, as_, taus))
+
+
+def replay_landing(
+    leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0
+) -> SimulationResult:
+    """Re-simulate the optimal landing with the Schur-complement controller tracking it.
+
+    The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
+    the re-integrated plan (in flight too), the contacts and impacts happen by physics
+    (:func:`jumpctl.landing.simulate_landing`), and the last posture is held at the end.
+    """
+    t, q, v, a, tau = landing_reference(leg, sol)
+    acts = sol.settings.actuators
+    tracker = TrajectoryTracker(
+        leg, acts.actuated_mask, t, q, v, a, tau_ff=tau, track_in_flight=True, hold_final=True
+    )
+    cfg = LandingConfig(
+        actuators=acts,
+        friction_coefficient=sol.settings.friction_coefficient,
+        max_time_s=max_time_s,
+    )
+    return simulate_landing(leg, sol.q6[0][0], sol.v6[0][0], tracker, cfg)
+
+
+def solution_arrays(sol: LandingSolution) -> dict[str, np.ndarray]:
+    """The plan's nodes as flat arrays, for ``landing_solution.npz``.
+
+    ``t``, ``q``, ``v`` per node (air coordinates; a phase's boundary node appears twice,
+    before and after the impact), ``phase_of_node``, ``tau`` per interval and
+    ``phase_of_interval`` (0 flight, 1 toe pivot, 2 flat foot).
+    """
+    return {
+        "t": np.concatenate(sol.t),
+        "q": np.vstack(sol.q6),
+        "v": np.vstack(sol.v6),
+        "phase_of_node": np.concatenate([np.full(len(x), p) for p, x in enumerate(sol.t)]),
+        "tau": np.vstack(sol.tau),
+        "phase_of_interval": np.concatenate([np.full(len(x), p) for p, x in enumerate(sol.tau)]),
+    }
+
+
+def land_jump(
+    leg: LegModel,
+    jump_summary: dict,
+    jump_arrays: dict,
+    settings: LandingSettings,
+    lead_time_s: float = 0.1,
+) -> tuple[dict, dict, LandingSolution]:
+    """Optimal landing of a simulated jump, replayed and appended to it.
+
+    Args:
+        leg: Leg model carrying the actuators' armature.
+        jump_summary: ``summary.json`` of the jump (``jumpctl simulate`` or ``solve``).
+        jump_arrays: Its ``trajectory.npz`` arrays (flight ending at the touchdown).
+        settings: Landing problem settings.
+        lead_time_s: The optimiser takes over this long before the jump's touchdown [s].
+
+    Returns:
+        (summary, arrays, solution): the jump's summary with a ``landing`` section (plan,
+        solver, replay), the jump's arrays up to the hand-over followed by the replayed
+        landing, and the plan.
+    """
+    t0, q6, v6 = landing_start(jump_arrays, lead_time_s)
+    ocp = LandingOcp(leg, q6, v6, settings)
+    sol = ocp.solve()
+    rep = replay_landing(leg, sol)
+    keep = np.asarray(jump_arrays["t"]) < t0 - 1e-12
+    arrays = {}
+    for k, a in rep.arrays.items():
+        a = np.asarray(a)
+        before = np.asarray(jump_arrays[k])[keep] if k in jump_arrays else None
+        if k == "t":
+            a = a + t0
+        arrays[k] = a if before is None else np.concatenate([before, a.astype(before.dtype)])
+    weight = leg.mass_kg * leg.gravity_mps2
+    rs = rep.summary
+    for key in ("touchdown_time_s", "heel_strike_time_s", "rest_time_s"):
+        if rs.get(key) is not None:
+            rs[key] = rs[key] + t0
+    plan = {
+        "objective": settings.objective,
+        "impact_duration_s": settings.impact_duration_s,
+        "start_time_s": t0,
+        "touchdown_time_s": t0 + sol.durations_s[0],
+        "heel_strike_time_s": t0 + sum(sol.durations_s[:2]),
+        "rest_time_s": t0 + sum(sol.durations_s),
+        "phase_durations_s": sol.durations_s,
+        "peak_grf_N": sol.peak_force_N,
+        "peak_grf_body_weights": sol.peak_force_N / weight,
+        "touchdown_impulse_Ns": sol.touchdown_impulse_Ns,
+        "heel_strike_impulse_Nms": sol.heel_impulse_Nms,
+        "effort_N2m2s": sol.effort_N2m2s,
+        "touchdown_joint_angles_deg": np.degrees(sol.q6[0][-1, 3:]),
+        "touchdown_foot_pitch_deg": float(np.degrees(sol.q6[0][-1, 2])),
+        "final_joint_angles_deg": np.degrees(sol.q6[-1][-1, 3:]),
+    }
+    summary = dict(jump_summary)
+    summary["landing"] = {
+        "solver": {
+            "status": sol.status,
+            "optimal": sol.success,
+            "iterations": sol.iterations,
+            "build_time_s": sol.build_time_s,
+            "solve_time_s": sol.solve_time_s,
+            "nodes": list(settings.nodes),
+            "transcription": "Hermite-Simpson collocation on inverse dynamics",
+        },
+        "plan": plan,
+        "replay": rs,
+        "replay_peak_grf_vs_plan": rs["peak_grf_N"] / max(sol.peak_force_N, 1e-9) - 1.0,
+    }
+    summary["landing_time_s"] = rs["touchdown_time_s"]
+    return summary, arrays, sol
