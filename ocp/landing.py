@@ -62,6 +62,7 @@ __all__ = [
     "land_jump",
     "solution_arrays",
     "impact_functions",
+    "PhaseClock",
 ]
 
 OBJECTIVES = ("peak_force", "effort")
@@ -584,6 +585,36 @@ def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
     return tuple(np.array(x)[keep] for x in (ts, qs, vs, as_, taus))
 
 
+class PhaseClock:
+    """Re-times a tracker's reference at the contact events that really happen.
+
+    The plan touches down and strikes the heel at its own instants; the replay's impacts come a
+    little earlier or later. When the next contact of the plan is reached, the reference clock
+    is shifted so that the plan's event time matches the real one (a time-based reference
+    would otherwise, e.g., keep flying on the ground and let the toe unload and bounce). Back
+    in an earlier contact (heel-off, a bounce) the clock runs on.
+
+    Args:
+        tracker: Controller with ``step(contact, q, v, known_force, time_s)``.
+        events: Plan time of the start of each contact [s], in the plan's order.
+    """
+
+    def __init__(self, tracker, events: dict[Contact, float]) -> None:
+        self.tracker = tracker
+        self.order = list(events)
+        self.events = dict(events)
+        self.offset_s = 0.0
+        self.stage = 0
+
+    def step(self, contact: Contact, q, v, known_force, time_s: float):
+        """The tracker's output with the reference clock re-timed at the contact events."""
+        k = self.order.index(contact) if contact in self.order else -1
+        if k > self.stage:
+            self.stage = k
+            self.offset_s = self.events[contact] - time_s
+        return self.tracker.step(contact, q, v, known_force, time_s + self.offset_s)
+
+
 def replay_landing(
     leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0
 ) -> SimulationResult:
@@ -591,13 +622,20 @@ def replay_landing(
 
     The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
     the re-integrated plan (in flight too), the contacts and impacts happen by physics
-    (:func:`jumpctl.landing.simulate_landing`), and the last posture is held at the end.
+    (:func:`jumpctl.landing.simulate_landing`), the reference is re-timed at the real touchdown
+    and heel strike (:class:`PhaseClock`), and the last posture is held at the end.
     """
     t, q, v, a, tau = landing_reference(leg, sol)
     acts = sol.settings.actuators
     tracker = TrajectoryTracker(
         leg, acts.actuated_mask, t, q, v, a, tau_ff=tau, track_in_flight=True, hold_final=True
     )
+    events = {
+        Contact.FLIGHT: 0.0,
+        Contact.TOE_PIVOT: float(sol.t[1][0]),
+        Contact.FLAT_FOOT: float(sol.t[2][0]),
+    }
+    tracker = PhaseClock(tracker, events)
     cfg = LandingConfig(
         actuators=acts,
         friction_coefficient=sol.settings.friction_coefficient,
