@@ -233,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument(
         "--friction", type=_finite, default=0.8, help="friction coefficient (default 0.8)"
     )
+    la.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit")
     la.add_argument("--out", type=Path, default=Path("runs/land"))
 
     v = sub.add_parser("view", help="play a result in the meshcat viewer, or export HTML")
@@ -451,6 +452,7 @@ def _land(a: argparse.Namespace) -> int:
         friction_coefficient=a.friction,
         objective=a.objective,
         impact_duration_s=a.impact_duration,
+        max_iter=a.max_iter,
     )
     leg = LegModel(armature_kg_m2=acts.armature())
     out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)

@@ -34,7 +34,13 @@ from .dynamics import com_state, ground_wrench
 from .exceptions import ParameterError, SimulationError
 from .impact import impact_velocity_change
 from .model import Contact, LegModel
-from .simulation import _LOG_KEYS, Plant, SimulationResult, _contact_point_height
+from .simulation import (
+    _LOG_KEYS,
+    Plant,
+    SimulationResult,
+    _contact_point_height,
+    locate_touchdown,
+)
 
 __all__ = ["LandingConfig", "simulate_landing", "toe_impact", "heel_strike"]
 
@@ -296,21 +302,8 @@ def simulate_landing(
 
 
 def _touchdown(leg, plant, q, v, tau, t, h, substeps):
-    """Bisection for the first toe/heel contact inside this control period; returns the state."""
-    dt = h * substeps
-    lo, hi = 0.0, dt
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        qm, _ = plant.rk4(Contact.FLIGHT, q, v, tau, mid / substeps, substeps)
-        toe_z, heel_z, _ = _contact_point_height(leg, qm)
-        if min(toe_z, heel_z) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-10:
-            break
-    qc, vc = plant.rk4(Contact.FLIGHT, q, v, tau, hi / substeps, substeps)
-    toe_z, heel_z, _ = _contact_point_height(leg, qc)
+    """The first toe/heel contact inside this control period; refuses a heel-first one."""
+    hi, qc, vc, toe_z, heel_z = locate_touchdown(leg, plant, q, v, tau, h, substeps, 1e-10)
     if heel_z < toe_z - 1e-9:
         raise SimulationError(
             "heel-first touchdown (foot pitched toe-up); a heel pivot is not modelled", t + hi

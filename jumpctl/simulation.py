@@ -543,10 +543,16 @@ def _append(log, t, q6, v6, tau, out, sat, contact, ls, com, vcom, grf, cop) -> 
     log["com_height_ref_m"].append(out.com_height_ref_m)
 
 
-def _land(leg, plant, q, v, tau, t, h, substeps, log) -> dict:
-    """Locate the touchdown inside the last control period, apply eqs. (18)-(19), log it."""
-    dt = h * substeps
-    lo, hi = 0.0, dt
+def locate_touchdown(
+    leg: LegModel, plant: Plant, q, v, tau, h: float, substeps: int, tol_s: float = 1e-9
+):
+    """First toe/heel contact inside a control period of ``substeps`` × ``h``, by bisection.
+
+    Returns:
+        (dt, q, v, toe_z, heel_z): time from the period's start [s], the air state there and
+        the heights of toe and heel [m].
+    """
+    lo, hi = 0.0, h * substeps
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         qm, _ = plant.rk4(Contact.FLIGHT, q, v, tau, mid / substeps, substeps)
@@ -555,10 +561,16 @@ def _land(leg, plant, q, v, tau, t, h, substeps, log) -> dict:
             lo = mid
         else:
             hi = mid
-        if hi - lo < 1e-9:
+        if hi - lo < tol_s:
             break
     qc, vc = plant.rk4(Contact.FLIGHT, q, v, tau, hi / substeps, substeps)
     toe_z, heel_z, _ = _contact_point_height(leg, qc)
+    return hi, qc, vc, toe_z, heel_z
+
+
+def _land(leg, plant, q, v, tau, t, h, substeps, log) -> dict:
+    """Locate the touchdown inside the last control period, apply eqs. (18)-(19), log it."""
+    hi, qc, vc, toe_z, heel_z = locate_touchdown(leg, plant, q, v, tau, h, substeps)
     air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
     point = "toe" if toe_z <= heel_z else "heel"
     fid = leg.frames[Contact.FLIGHT].toe if point == "toe" else leg.frames[Contact.FLIGHT].heel

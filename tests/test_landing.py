@@ -189,3 +189,15 @@ def test_cli_land_bad_inputs(tmp_path, capsys):
     assert "--lead-time" in capsys.readouterr().err
     assert main(["land", "--impact-duration", "0", "--out", str(out)]) == 2
     assert not out.exists()
+
+
+def test_cli_land_solver_failure_saves_the_iterate(tmp_path, capsys):
+    """IPOPT stopped early: exit 1, a plain message, the last iterate saved as not optimal."""
+    src = tmp_path / "jump"
+    assert main(["simulate", "--out", str(src)]) == 0
+    out = tmp_path / "land"
+    assert main(["land", "--from", str(src), "--max-iter", "3", "--out", str(out)]) == 1
+    assert "did not find an optimal landing" in capsys.readouterr().err
+    summary, _ = load_result(out)
+    assert summary["landing"]["solver"]["optimal"] is False
+    assert summary["landing"]["solver"]["status"] == "Maximum_Iterations_Exceeded"
