@@ -281,7 +281,7 @@ class LandingOcp:
         self.slices = []
         effort_total, effort_direct, reg = 0, 0, 0
         prev = None
-        Xs = []
+        Xs, Us = [], []
         for p, c in enumerate(_PHASES):
             N = s.nodes[p]
             n, nb = leg.models[c].nv, leg.n_base(c)
@@ -374,8 +374,11 @@ class LandingOcp:
             effort_direct = effort_direct + ca.sum2(effort.map(N)(U, ca.repmat(dt, 1, N)))
             if N > 1:
                 reg = reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+            if Us:  # across the impacts too: a replay reaches them a little early or late
+                reg = reg + ca.sumsqr(U[:, 0] - Us[-1][:, -1])
             prev = X
             Xs.append(X)
+            Us.append(U)
         if s.objective == "peak_force":
             f = F_peak + s.effort_weight * effort_total + s.torque_rate_weight * reg
         else:

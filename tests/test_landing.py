@@ -160,7 +160,8 @@ def test_optimal_landing_comes_to_rest_and_replays(landed):
     assert r["end"] == "rest" and r["came_to_rest"]
     assert r["touched_down"] and r["heel_strikes"] >= 1
     assert r["peak_grf_N"] >= weight
-    assert L["replay_peak_grf_vs_plan"] < 0.8  # measured +0.5 (see the README)
+    assert L["replay_peak_grf_vs_plan"] < 0.5  # measured +0.29 (see the README)
+    assert r["bounces"] == 0 and not r["friction_cone_violated"]
     # the result: the jump up to the hand-over, then the landing, times increasing
     assert np.all(np.diff(arrays["t"]) > 0)
     assert arrays["phase"][-1] == int(Contact.FLAT_FOOT)
