@@ -27,7 +27,8 @@ Objective ``"peak_force"`` (default): the largest vertical ground force (an epig
 variable), where each rigid impact counts as its impulse spread over ``impact_duration_s``
 (the impulses depend on the touchdown posture and velocity, which the flight phase chooses;
 a rigid model gives an impact no duration, so some such rating is needed, and it is a
-parameter), plus a small torque-effort term; ``"effort"``: Σ |τ|² Δt.
+parameter), plus a small torque-effort term; ``"effort"``: Σ |τ|² Δt. Both add a penalty on
+torque changes between intervals and across the impacts.
 """
 
 from __future__ import annotations
@@ -83,7 +84,9 @@ class LandingSettings:
             would land on a straight leg and let the impact stop the body).
         effort_weight: Weight of Σ |τ|² Δt [1/(N·m²·s)] (the objective with ``"effort"``;
             a regularisation with ``"peak_force"``, in N per N²·m²·s).
-        torque_rate_weight: Weight of Σ |Δτ|² between intervals.
+        torque_rate_weight: Weight of Σ |Δτ|² between intervals, across the impacts too (a
+            replay reaches an impact a little early or late and applies the next phase's
+            torques in the old contact for a moment; a jump there makes a force spike).
         duration_bounds_s: (min, max) duration of each phase [s].
         cop_margin_m: The centre of pressure stays this far inside heel and toe while
             flat-footed [m] (a plan on the edge makes the replay's heel tap).
