@@ -43,6 +43,7 @@ import pinocchio as pin
 
 from jumpctl.actuators import ActuatorSet, default_actuators
 from jumpctl.controllers import TrajectoryTracker
+from jumpctl.dynamics import ground_wrench
 from jumpctl.exceptions import ParameterError
 from jumpctl.landing import LandingConfig, simulate_landing
 from jumpctl.model import Contact, LegModel
@@ -148,7 +149,10 @@ class LandingSolution:
         iterations: IPOPT iterations.
         build_time_s: Time to build the NLP [s].
         solve_time_s: Time in IPOPT [s].
-        peak_force_N: Largest vertical ground force between the impacts [N].
+        peak_force_N: Largest vertical ground force between the impacts [N] (from the
+            solution's accelerations by Pinocchio's RNEA).
+        rated_peak_N: The peak-force objective: the largest of that force and the impulses
+            over ``impact_duration_s`` [N] (None with the effort objective).
         effort_N2m2s: Σ |τ|² Δt [N²·m²·s].
         touchdown_impulse_Ns: Toe impulse (x, z) at touchdown [N·s].
         heel_impulse_Nms: Generalised impulse on the foot pitch at the heel strike [N·m·s].
@@ -167,6 +171,7 @@ class LandingSolution:
     build_time_s: float
     solve_time_s: float
     peak_force_N: float
+    rated_peak_N: float | None
     effort_N2m2s: float
     touchdown_impulse_Ns: np.ndarray
     heel_impulse_Nms: float
@@ -490,11 +495,18 @@ class LandingOcp:
         imp_td, imp_heel = (np.asarray(v).ravel() for v in self._report(xs))
         ts, q6s, v6s, taus, durs = [], [], [], [], []
         t_start, toe = 0.0, np.zeros(2)
+        fz_max = 0.0
         for sl in self.slices:
             c, n, N = sl["contact"], sl["n"], sl["N"]
             T = float(xs[sl["T"]])
             X = xs[sl["X"] : sl["X"] + 2 * n * (N + 1)].reshape(N + 1, 2 * n)
             U = xs[sl["U"] : sl["U"] + 3 * N].reshape(N, 3)
+            A = xs[sl["A"] : sl["A"] + 3 * n * N].reshape(N, 3 * n)
+            if c != Contact.FLIGHT:  # the finite ground force at both ends of every interval
+                for i in range(N):
+                    for x, a in ((X[i], A[i, :n]), (X[i + 1], A[i, 2 * n :])):
+                        wr = ground_wrench(self.leg, c, x[:n], x[n:], a, toe)
+                        fz_max = max(fz_max, float(wr.force_N[1]))
             if c == Contact.FLIGHT:
                 q6, v6 = X[:, :6], X[:, 6:]
                 toe = np.array([X[-1, 0], 0.0])
@@ -518,7 +530,8 @@ class LandingOcp:
             iterations=int(st.get("iter_count", -1)),
             build_time_s=self.build_time_s,
             solve_time_s=solve_time,
-            peak_force_N=float(xs[self.i_peak]),
+            peak_force_N=fz_max,
+            rated_peak_N=float(xs[self.i_peak]) if self.s.objective == "peak_force" else None,
             effort_N2m2s=float(self._effort_fn(xs)),
             touchdown_impulse_Ns=imp_td,
             heel_impulse_Nms=float(imp_heel[0]),
@@ -715,6 +728,7 @@ def land_jump(
         "phase_durations_s": sol.durations_s,
         "peak_grf_N": sol.peak_force_N,
         "peak_grf_body_weights": sol.peak_force_N / weight,
+        "rated_peak_N": sol.rated_peak_N,
         "touchdown_impulse_Ns": sol.touchdown_impulse_Ns,
         "heel_strike_impulse_Nms": sol.heel_impulse_Nms,
         "effort_N2m2s": sol.effort_N2m2s,

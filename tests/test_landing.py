@@ -202,3 +202,28 @@ def test_cli_land_solver_failure_saves_the_iterate(tmp_path, capsys):
     summary, _ = load_result(out)
     assert summary["landing"]["solver"]["optimal"] is False
     assert summary["landing"]["solver"]["status"] == "Maximum_Iterations_Exceeded"
+
+
+def test_each_objective_wins_on_its_own_measure(leg):
+    """Peak-force and effort optima: each is at least as good as the other on its objective."""
+    acts = default_actuators()
+    jump = simulate(SimulationConfig(actuators=acts))
+    _, q6, v6 = landing_start(jump.arrays)
+    sols = {}
+    for obj in ("peak_force", "effort"):
+        sol = LandingOcp(leg, q6, v6, LandingSettings(actuators=acts, objective=obj)).solve()
+        assert sol.success, (obj, sol.status)
+        sols[obj] = sol
+    tau_c = LandingSettings().impact_duration_s
+    span = -float(leg.heel_in_foot[0])
+    e = sols["effort"]
+    rated_effort = max(
+        e.peak_force_N, e.touchdown_impulse_Ns[1] / tau_c, e.heel_impulse_Nms / (span * tau_c)
+    )
+    p = sols["peak_force"]
+    assert p.rated_peak_N == pytest.approx(
+        max(p.peak_force_N, p.touchdown_impulse_Ns[1] / tau_c, p.heel_impulse_Nms / (span * tau_c)),
+        rel=1e-4,
+    )
+    assert p.rated_peak_N <= rated_effort
+    assert e.effort_N2m2s <= p.effort_N2m2s
