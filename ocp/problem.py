@@ -304,6 +304,10 @@ class PhaseLibrary:
             ]
         )
         self._stop_accel = joint_stop_deceleration(leg, stall, settings.flight_stop_fraction)
+        # the equations of motion in units of body weight × standing COM height, so that those
+        # of a 4 kg robot and of a 77 kg human are equally well scaled for IPOPT's linear
+        # solver (unscaled, MUMPS needed 20× longer on the human landing)
+        self.torque_scale_Nm = leg.mass_kg * leg.gravity_mps2 * leg.standing_com_height_m
 
     def phase_functions(self, c: Contact, link_on: bool) -> dict[str, ca.Function]:
         """The Functions of one phase kind (contact, link engaged), built once and cached."""
@@ -448,8 +452,8 @@ class PhaseLibrary:
 
         ``(x0, x1, a, u, dt, k, L0) -> (eq, taut)``: ``a`` stacks the accelerations at the
         interval's start, middle and end; ``eq`` (= 0) the 2n defects and the 3n RNEA residuals
-        ``rnea(q, v, a) − S u − Q_link``; ``taut`` (≥ 0) the link's L − L0 and tension at the
-        midpoint (empty without link).
+        ``rnea(q, v, a) − S u − Q_link`` divided by :attr:`torque_scale_Nm`; ``taut`` (≥ 0) the
+        link's L − L0 and tension at the midpoint (empty without link).
         """
         n = self.leg.models[c].nv
         nb = self.leg.n_base(c)
@@ -465,7 +469,7 @@ class PhaseLibrary:
             r = rnea(q, v, a) - ca.vertcat(ca.SX.zeros(nb), u)
             if link_on:
                 r = r - self._link_terms(c, q, v, k, L0)[2]
-            return r
+            return r / self.torque_scale_Nm
 
         eq = ca.vertcat(defects, residual(q0, v0, a0), residual(qm, vm, am), residual(q1, v1, a1))
         if link_on:
