@@ -435,15 +435,25 @@ def _land(a: argparse.Namespace) -> int:
     if a.impact_duration <= 0:
         raise ParameterError("--impact-duration", a.impact_duration, "must be > 0 [s]")
     acts = default_actuators(torque_limit_Nm=a.torque_limit, supply_voltage_V=a.supply_voltage)
+    urdf = None
     if a.source is not None:
         summary, arrays = load_result(a.source)
-        if summary.get("model") != "biarticular_leg":
-            raise ParameterError(
-                "--from",
-                str(a.source),
-                f"is a '{summary.get('model')}' result; landing is "
-                "solved for the robot (biarticular_leg)",
-            )
+        model = summary.get("model")
+        if model == "human":
+            from .human import torque_generators_from_summary
+
+            if a.torque_limit is not None or a.supply_voltage is not None:
+                raise ParameterError(
+                    "--torque-limit/--supply-voltage",
+                    "given",
+                    "apply to the robot's motors; a human result brings its own torque generators",
+                )
+            acts = torque_generators_from_summary(summary)
+            urdf = Path(a.source) / "human.urdf"
+            if not urdf.is_file():
+                raise ParameterError("--from", str(a.source), "has no human.urdf")
+        elif model != "biarticular_leg":
+            raise ParameterError("--from", str(a.source), f"is a '{model}' result")
     else:
         jump = simulate(SimulationConfig(actuators=acts, friction_coefficient=a.friction))
         summary, arrays = jump.summary, jump.arrays
@@ -453,10 +463,16 @@ def _land(a: argparse.Namespace) -> int:
         objective=a.objective,
         impact_duration_s=a.impact_duration,
         max_iter=a.max_iter,
+        urdf_path=str(urdf) if urdf else None,
     )
-    leg = LegModel(armature_kg_m2=acts.armature())
+    leg = LegModel(str(urdf) if urdf else None, armature_kg_m2=acts.armature())
     out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)
     write_npz_atomic(Path(a.out) / "landing_solution.npz", solution_arrays(sol))
+    if urdf is not None:  # the viewer draws a human result from its own URDF
+        from .atomic import atomic_write_text
+
+        Path(a.out).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(Path(a.out) / "human.urdf", urdf.read_text())
     write_result(a.out, out_summary, out_arrays)
     L = out_summary["landing"]
     if not sol.success:

@@ -58,6 +58,7 @@ from .link import LinkParams, series_stiffness
 
 __all__ = [
     "human_actuators",
+    "torque_generators_from_summary",
     "ANDERSON_2007_PEAK_TORQUE",
     "MAX_JOINT_SPEED_RAD_PER_S",
     "HumanSubject",
@@ -401,5 +402,40 @@ def human_actuators(subject: HumanSubject | None = None, legs: int = 2):
             no_load_speed_rad_per_s=MAX_JOINT_SPEED_RAD_PER_S[name],
             rotor_inertia_kg_m2=0.0,
         )
+        joints[name] = Actuator(motor=motor, gear_ratio=1.0)
+    return ActuatorSet(joints)
+
+
+def torque_generators_from_summary(summary: dict):
+    """The torque generators recorded in a human optimum's ``summary.json`` (``actuators``).
+
+    Rebuilds each joint's torque–velocity line from its recorded peak torque and maximum speed
+    exactly as :func:`human_actuators` builds it (direct drive, no rotor inertia).
+
+    Raises:
+        ParameterError: the summary has no usable ``actuators`` section.
+    """
+    from .actuators import Actuator, ActuatorSet, DCMotor
+
+    rec = summary.get("actuators")
+    if not isinstance(rec, dict) or set(rec) != {"ankle", "knee", "hip"}:
+        raise ParameterError(
+            "actuators", type(rec).__name__, "the result records no torque generators per joint"
+        )
+    joints = {}
+    for name, a in rec.items():
+        if a is None:
+            joints[name] = None
+            continue
+        try:
+            motor = DCMotor(
+                name=str(a["motor"]),
+                nominal_voltage_V=1.0,
+                stall_torque_Nm=float(a["stall_torque_Nm"]),
+                no_load_speed_rad_per_s=float(a["no_load_speed_rad_per_s"]),
+                rotor_inertia_kg_m2=0.0,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"actuators.{name}", a, f"is incomplete ({exc})") from exc
         joints[name] = Actuator(motor=motor, gear_ratio=1.0)
     return ActuatorSet(joints)

@@ -227,3 +227,29 @@ def test_each_objective_wins_on_its_own_measure(leg):
     )
     assert p.rated_peak_N <= rated_effort
     assert e.effort_N2m2s <= p.effort_N2m2s
+
+
+def test_cli_lands_a_human_optimum_with_its_own_torque_generators(tmp_path, capsys):
+    """--from a `solve --model human` result: its URDF and recorded torque generators."""
+    from jumpctl.human import HumanSubject, human_actuators, torque_generators_from_summary
+
+    src = tmp_path / "human"
+    argv = ["solve", "--model", "human", "--nodes", "6", "--layouts", "no_link"]
+    assert main([*argv, "--out", str(src)]) == 0
+    summary, _ = load_result(src)
+    rebuilt = torque_generators_from_summary(summary)
+    ref = human_actuators(HumanSubject())
+    for w in (0.0, 3.0, -5.0):
+        lo, hi = rebuilt.torque_limits(np.full(3, w))
+        lo_r, hi_r = ref.torque_limits(np.full(3, w))
+        assert np.allclose(lo, lo_r) and np.allclose(hi, hi_r)
+    out = tmp_path / "land"
+    assert main(["land", "--from", str(src), "--torque-limit", "5", "--out", str(out)]) == 2
+    assert "torque generators" in capsys.readouterr().err and not out.exists()
+    assert main(["land", "--from", str(src), "--out", str(out)]) == 0
+    landed, arrays = load_result(out)
+    assert landed["model"] == "human" and (out / "human.urdf").is_file()
+    assert landed["landing"]["replay"]["end"] == "rest"
+    caps = [a.stall_torque_Nm for a in ref.joints.values()]
+    with np.load(out / "landing_solution.npz", allow_pickle=False) as z:
+        assert np.all(np.abs(z["tau"]) <= np.array(caps) * (1 + 1e-9))
