@@ -10,10 +10,11 @@ run from any flight state with any controller (``step(contact, q, v, known_force
   modelled;
 * the heel strike is the same impact on the foot pitch (the toe-pivot model's root), after which
   the foot is flat;
-* in stance the contacts switch by physics as in the push-off (heel-off when the ground moment
-  about the toe would have to pull and the heel rises under the toe-pivot control law — else
-  the foot stays flat and the small pull is reported as ``max_heel_pull_N`` —, lift-off — a
-  bounce — when the normal force vanishes);
+* in stance the contacts switch by physics as in the push-off: heel-off when the ground moment
+  about the toe would have to pull and the heel rises under the toe-pivot control law; if it
+  would not (a controller whose law changes with the contact can otherwise make the heel tap
+  at every tick), the toe-pivot law's torques act on the flat foot and any remaining pull is
+  reported as ``max_heel_pull_N``; lift-off — a bounce — when the normal force vanishes;
 * the run ends when the leg has been at rest on the flat foot for ``rest_duration_s``.
 
 The impulses of both impacts and the kinetic energy they dissipate are reported; the ground
@@ -201,13 +202,21 @@ def simulate_landing(
                 # tap at every tick (the flat-foot law pulls it up, the toe-pivot law down)
                 q4, v4 = np.concatenate([[0.0], q]), np.concatenate([[0.0], v])
                 out4 = controller.step(Contact.TOE_PIVOT, q4, v4, np.zeros(4), t)
-                tau4, _ = acts.saturate(out4.tau_Nm, v)
+                tau4, sat4 = acts.saturate(out4.tau_Nm, v)
                 m4, d4 = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
                 a4 = pin.aba(m4, d4, q4, v4, np.concatenate([[0.0], tau4]))
                 if a4[0] > 0.0:
                     q, v, contact = q4, v4, Contact.TOE_PIVOT
                     continue
-                heel_pull = max(heel_pull, -w.moment_toe_Nm / (-heel_x))
+                # the heel stays down under the toe-pivot law: apply that law's torques on the
+                # flat foot (the heel's force is then about zero, not a pull)
+                out, tau, sat = out4, tau4, sat4
+                gen = np.concatenate([np.zeros(nb), tau])
+                a = pin.aba(leg.models[contact], leg.datas[contact], q, v, gen).copy()
+                w = ground_wrench(leg, contact, q, v, a, toe)
+                fx, fz = w.force_N
+                if w.moment_toe_Nm < 0.0:
+                    heel_pull = max(heel_pull, -w.moment_toe_Nm / (-heel_x))
             if contact == Contact.FLAT_FOOT and fz <= 0.0 and w.moment_toe_Nm > 1e-9:
                 # the heel still pushes but the toe would have to pull: the foot would roll
                 # onto its heel, a contact this model does not have

@@ -162,6 +162,7 @@ def test_optimal_landing_comes_to_rest_and_replays(landed):
     assert r["peak_grf_N"] >= weight
     assert L["replay_peak_grf_vs_plan"] < 0.5  # measured +0.29 (see the README)
     assert r["bounces"] == 0 and not r["friction_cone_violated"]
+    assert r["max_heel_pull_N"] == 0.0 and r["max_cop_outside_support_m"] < 1e-6
     # the result: the jump up to the hand-over, then the landing, times increasing
     assert np.all(np.diff(arrays["t"]) > 0)
     assert arrays["phase"][-1] == int(Contact.FLAT_FOOT)
