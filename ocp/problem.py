@@ -139,6 +139,8 @@ class JumpOcpSettings:
         activation_time_s: Fixed activation instant [s]; None: free.
         actuators: Motors and gears.
         friction_coefficient: μ.
+        cop_margin_m: The centre of pressure stays this far inside heel and toe while
+            flat-footed [m] (a plan on the toe's edge lifts the heel in the replay).
         squat: Start posture (at rest, flat foot).
         phase_duration_bounds_s: Bounds of every phase duration [s].
         max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s].
@@ -173,6 +175,7 @@ class JumpOcpSettings:
     activation_time_s: float | None = None
     actuators: ActuatorSet = field(default_factory=ActuatorSet)
     friction_coefficient: float = 0.8
+    cop_margin_m: float = 0.01
     squat: SquatSpec = field(default_factory=SquatSpec)
     phase_duration_bounds_s: tuple[float, float] = (0.01, 0.4)
     max_angular_momentum: float = 0.05
@@ -217,6 +220,8 @@ class JumpOcpSettings:
             )
         if not (math.isfinite(self.friction_coefficient) and self.friction_coefficient > 0):
             raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
+        if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
+            raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
         r = self.free_squat_knee_range_rad
@@ -659,8 +664,9 @@ class JumpOcp(PhaseLibrary):
             rows += [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
             if not s.allow_countermovement:
                 rows += [vcom[2, :]]
-            if c == Contact.FLAT_FOOT:
-                rows += [my, span * fz - my]
+            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
+                m_cop = s.cop_margin_m
+                rows += [my - m_cop * fz, (span - m_cop) * fz - my]
             if link_on:
                 rows += [L - L0, Tn]
             G = ca.vertcat(*rows)

@@ -80,7 +80,9 @@ def small_solution(leg):
 
     sim = simulate(SimulationConfig(link=None), leg)
     s = sim.summary
-    ocp = JumpOcp(leg, JumpOcpSettings(layout="no_link", nodes=10))
+    # the default resolution: the replay's 1 kHz controller uses the torque-speed line more
+    # fully than the plan's 10 ms torque steps, so coarser plans replay higher (10 nodes: +3.1 %)
+    ocp = JumpOcp(leg, JumpOcpSettings(layout="no_link", nodes=15))
     times = initial_guess_times("no_link", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
     a = sim.arrays
     sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times))
