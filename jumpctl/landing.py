@@ -33,17 +33,18 @@ import pinocchio as pin
 from .actuators import ActuatorSet, default_actuators
 from .dynamics import com_state, ground_wrench
 from .exceptions import ParameterError, SimulationError
-from .impact import impact_velocity_change
+from .impact import heel_strike, toe_impact
 from .model import Contact, LegModel
 from .simulation import (
     _LOG_KEYS,
     Plant,
     SimulationResult,
+    _append,
     _contact_point_height,
     locate_touchdown,
 )
 
-__all__ = ["LandingConfig", "simulate_landing", "toe_impact", "heel_strike"]
+__all__ = ["LandingConfig", "simulate_landing"]
 
 
 @dataclass(frozen=True)
@@ -79,48 +80,6 @@ class LandingConfig:
                 raise ParameterError(name, val, "must be a finite number >= 0")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ParameterError("substeps", self.substeps, "must be an integer >= 1")
-
-
-def _kinetic(H: np.ndarray, v: np.ndarray) -> float:
-    return 0.5 * float(v @ H @ v)
-
-
-def toe_impact(leg: LegModel, q6: np.ndarray, v6: np.ndarray) -> dict:
-    """The toe's touchdown impact, eqs. (18)–(19), in the air model.
-
-    Returns a dict: ``v6`` after the impact (toe at rest), the impulse on the toe
-    ``impulse_Ns`` (x, z) [N·s], the kinetic energy before and the energy lost [J].
-    """
-    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    H = pin.crba(air, d, q6)
-    H = np.triu(H) + np.triu(H, 1).T
-    S = np.eye(6)[:2]  # eq. (19): the toe's x and z are the first two air coordinates
-    v_after = v6 + impact_velocity_change(H, S, -S @ v6)
-    impulse = (H @ (v_after - v6))[:2]
-    return {
-        "v6": v_after,
-        "impulse_Ns": impulse,
-        "energy_before_J": _kinetic(H, v6),
-        "energy_lost_J": _kinetic(H, v6) - _kinetic(H, v_after),
-    }
-
-
-def heel_strike(leg: LegModel, q4: np.ndarray, v4: np.ndarray) -> dict:
-    """The heel strike on the toe-pivot model: the foot pitch rate stops (eq. 18, S = e₀).
-
-    Returns a dict: joint velocities ``v3`` after it, the generalised impulse on the foot pitch
-    ``impulse_Nms`` [N·m·s], the kinetic energy lost [J].
-    """
-    m, d = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
-    H = pin.crba(m, d, q4)
-    H = np.triu(H) + np.triu(H, 1).T
-    S = np.eye(4)[:1]
-    v_after = v4 + impact_velocity_change(H, S, -S @ v4)
-    return {
-        "v3": v_after[1:].copy(),
-        "impulse_Nms": float((H @ (v_after - v4))[0]),
-        "energy_lost_J": _kinetic(H, v4) - _kinetic(H, v_after),
-    }
 
 
 def simulate_landing(
@@ -182,7 +141,6 @@ def simulate_landing(
     friction_max, cop_violation, heel_pull = 0.0, 0.0, 0.0
     at_rest_since = None
     n_ticks = int(round(cfg.max_time_s / dt))
-    zero3 = np.zeros(3)
     for k in range(n_ticks + 1):
         t = t0_s + k * dt
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
@@ -246,22 +204,8 @@ def simulate_landing(
         q6n, v6n = leg.to_air(contact, q, v, toe)
         com, vcom, _, _ = com_state(leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT], q6n, v6n)
         ls = plant.link_state(contact, q, v)
-        log["t"].append(t)
-        log["q"].append(q6n)
-        log["v"].append(v6n)
-        log["tau"].append(tau.copy())
-        log["tau_cmd"].append(np.asarray(out.tau_Nm, float).copy())
-        log["saturated"].append(sat.copy())
-        log["phase"].append(int(contact))
-        log["mode"].append(int(out.mode))
-        log["link_force_N"].append(0.0)
-        log["link_length_m"].append(ls.length_m)
-        log["link_generalized_force_Nm"].append(zero3.copy())
-        log["com_position"].append(com[[0, 2]].copy())
-        log["com_velocity"].append(vcom[[0, 2]].copy())
-        log["grf"].append(np.array([fx, fz]) if contact != Contact.FLIGHT else np.zeros(2))
-        log["cop_x_m"].append(w.cop_x_m)
-        log["com_height_ref_m"].append(float("nan"))
+        grf = np.array([fx, fz]) if contact != Contact.FLIGHT else np.zeros(2)
+        _append(log, t, q6n, v6n, tau, out, sat, contact, ls, com, vcom, grf, w.cop_x_m)
         if contact == Contact.FLAT_FOOT and np.abs(v).max() < cfg.rest_speed_rad_per_s:
             at_rest_since = t if at_rest_since is None else at_rest_since
             if t - at_rest_since >= cfg.rest_duration_s - 1e-12:

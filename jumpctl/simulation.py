@@ -32,7 +32,7 @@ from .actuators import ActuatorSet
 from .controllers.jump import JumpControllerParams, Mode, SquatJumpController
 from .dynamics import com_state, ground_wrench, joint_stop_deceleration
 from .exceptions import ParameterError, SimulationError
-from .impact import impact_velocity_change
+from .impact import heel_strike, impact_velocity_change
 from .link import LinkParams, link_state
 from .model import Contact, LegModel
 from .posture import SquatSpec, squat_posture
@@ -462,10 +462,7 @@ def _run(
                     break
                 continue
             if contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
-                H = pin.crba(leg.models[contact], leg.datas[contact], q)
-                S = np.eye(4)[:1]
-                v = v + impact_velocity_change(H, S, -S @ v)
-                q, v = q[1:].copy(), v[1:].copy()  # the pitch is exactly 0 again
+                q, v = q[1:].copy(), heel_strike(leg, q, v)["v3"]  # pitch exactly 0 again
                 contact = Contact.FLAT_FOOT
                 ev["heel_strikes"] += 1
                 continue

@@ -50,7 +50,8 @@ from jumpctl.model import Contact, LegModel
 from jumpctl.posture import SquatSpec, squat_posture
 from jumpctl.simulation import Plant, SimulationResult
 
-from .problem import JumpOcpSettings, PhaseLibrary, actuator_lines
+from .problem import TRANSCRIPTIONS, JumpOcpSettings, PhaseLibrary, actuator_lines
+from .replay import sample_interval
 from .structured import StructuredNlp
 
 __all__ = [
@@ -136,6 +137,10 @@ class LandingSettings:
                 )
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
+        if not (math.isfinite(self.max_interval_s) and self.max_interval_s > 0):
+            raise ParameterError("max_interval_s", self.max_interval_s, "must be > 0 [s]")
+        if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
+            raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
 
 
 @dataclass
@@ -287,7 +292,7 @@ class LandingOcp:
         F_peak = ca.MX.sym("F_peak")
         self.i_peak = add_w(F_peak, 0.0, np.inf)
         self.slices = []
-        effort_total, effort_direct, reg = 0, 0, 0
+        effort_total, reg = 0, 0
         prev = None
         Xs, Us = [], []
         for p, c in enumerate(_PHASES):
@@ -379,7 +384,6 @@ class LandingOcp:
                     add_g(-U[j, :] - c0[j] - c1[j] * wj, -np.inf, 0.0)
             (e,) = rec.call(effort, N, U, dt)
             effort_total = effort_total + ca.sum2(e)
-            effort_direct = effort_direct + ca.sum2(effort.map(N)(U, ca.repmat(dt, 1, N)))
             if N > 1:
                 reg = reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
             if Us:  # across the impacts too: a replay reaches them a little early or late
@@ -406,7 +410,6 @@ class LandingOcp:
                 heel(Xt[:4, -1], Xt[4:, -1], Xl[3:, 0])[1],
             ],
         )
-        self._effort_fn = ca.Function("effort_total", [wv], [effort_direct])
         ipopt = {
             "print_level": 0,
             "max_iter": s.max_iter,
@@ -495,13 +498,14 @@ class LandingOcp:
         imp_td, imp_heel = (np.asarray(v).ravel() for v in self._report(xs))
         ts, q6s, v6s, taus, durs = [], [], [], [], []
         t_start, toe = 0.0, np.zeros(2)
-        fz_max = 0.0
+        fz_max, effort = 0.0, 0.0
         for sl in self.slices:
             c, n, N = sl["contact"], sl["n"], sl["N"]
             T = float(xs[sl["T"]])
             X = xs[sl["X"] : sl["X"] + 2 * n * (N + 1)].reshape(N + 1, 2 * n)
             U = xs[sl["U"] : sl["U"] + 3 * N].reshape(N, 3)
             A = xs[sl["A"] : sl["A"] + 3 * n * N].reshape(N, 3 * n)
+            effort += T / N * float(np.sum(U**2))
             if c != Contact.FLIGHT:  # the finite ground force at both ends of every interval
                 for i in range(N):
                     for x, a in ((X[i], A[i, :n]), (X[i + 1], A[i, 2 * n :])):
@@ -532,7 +536,7 @@ class LandingOcp:
             solve_time_s=solve_time,
             peak_force_N=fz_max,
             rated_peak_N=float(xs[self.i_peak]) if self.s.objective == "peak_force" else None,
-            effort_N2m2s=float(self._effort_fn(xs)),
+            effort_N2m2s=effort,
             touchdown_impulse_Ns=imp_td,
             heel_impulse_Nms=float(imp_heel[0]),
             durations_s=durs,
@@ -578,22 +582,12 @@ def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
     accelerations (ankle, knee, hip), and the interval's torque held over it.
     """
     plant = Plant(leg, None)
-    ts, qs, vs, as_, taus = [], [], [], [], []
+    ts, qs, vs, as_, taus = out = [], [], [], [], []
     for p, c in enumerate(_PHASES):
         nb = leg.n_base(c)
         for i in range(len(sol.tau[p])):
-            t0, t1 = sol.t[p][i], sol.t[p][i + 1]
             q, v = sol.q6[p][i][3 - nb :].copy(), sol.v6[p][i][3 - nb :].copy()
-            n = max(int(np.ceil((t1 - t0) / dt)), 1)
-            h = (t1 - t0) / n
-            for k in range(n):
-                acc = plant.acceleration(c, q, v, sol.tau[p][i])
-                ts.append(t0 + k * h)
-                qs.append(q[nb:].copy())
-                vs.append(v[nb:].copy())
-                as_.append(acc[nb:].copy())
-                taus.append(sol.tau[p][i])
-                q, v = plant.rk4(c, q, v, sol.tau[p][i], h / 2, 2)
+            sample_interval(plant, c, q, v, sol.tau[p][i], sol.t[p][i], sol.t[p][i + 1], dt, out)
     ts.append(sol.t[-1][-1])
     qs.append(sol.q6[-1][-1, 3:])
     vs.append(sol.v6[-1][-1, 3:])
@@ -745,7 +739,7 @@ def land_jump(
             "build_time_s": sol.build_time_s,
             "solve_time_s": sol.solve_time_s,
             "nodes": list(settings.nodes),
-            "transcription": "Hermite-Simpson collocation on inverse dynamics",
+            "transcription": TRANSCRIPTIONS["collocation"],
         },
         "plan": plan,
         "replay": rs,

@@ -11,7 +11,7 @@ from jumpctl.simulation import Activation, Plant, SimulationConfig, simulate_wit
 
 from .problem import OcpSolution
 
-__all__ = ["dynamics_gaps", "replay"]
+__all__ = ["dynamics_gaps", "replay", "dense_reference", "sample_interval"]
 
 
 def _link(sol: OcpSolution) -> LinkParams | None:
@@ -55,25 +55,36 @@ def dynamics_gaps(leg: LegModel, sol: OcpSolution, substeps: int = 8) -> float:
     return worst
 
 
+def sample_interval(plant: Plant, c, q, v, tau, t0: float, t1: float, dt: float, out) -> None:
+    """Re-integrate one interval from its start node under its torque; append joint samples.
+
+    Appends to ``out`` = (t, q, v, a, tau) lists one sample per step of at most ``dt`` in
+    [t0, t1): joint angles, speeds and accelerations (ankle, knee, hip) of ``plant`` in contact
+    ``c`` (RK4, two steps per sample), and the torque.
+    """
+    ts, qs, vs, as_, taus = out
+    nb = plant.leg.n_base(c)
+    n = max(int(np.ceil((t1 - t0) / dt)), 1)
+    h = (t1 - t0) / n
+    for k in range(n):
+        a = plant.acceleration(c, q, v, tau)
+        ts.append(t0 + k * h)
+        qs.append(q[nb:].copy())
+        vs.append(v[nb:].copy())
+        as_.append(a[nb:].copy())
+        taus.append(tau)
+        q, v = plant.rk4(c, q, v, tau, h / 2, 2)
+
+
 def dense_reference(leg: LegModel, sol: OcpSolution, dt: float = 1e-3):
     """Joint reference at ``dt``: every interval re-integrated from its node with Pinocchio.
 
     Returns (t, q, v, a, tau) with q, v, a the joints (ankle, knee, hip) and tau the interval's
     torque held over it.
     """
-    ts, qs, vs, as_, taus = [], [], [], [], []
-    for i, c, nb, q, v, plant in _intervals(leg, sol):
-        t0, t1 = sol.t[i], sol.t[i + 1]
-        n = max(int(np.ceil((t1 - t0) / dt)), 1)
-        h = (t1 - t0) / n
-        for k in range(n):
-            a = plant.acceleration(c, q, v, sol.tau[i])
-            ts.append(t0 + k * h)
-            qs.append(q[nb:].copy())
-            vs.append(v[nb:].copy())
-            as_.append(a[nb:].copy())
-            taus.append(sol.tau[i])
-            q, v = plant.rk4(c, q, v, sol.tau[i], h / 2, 2)
+    ts, qs, vs, as_, taus = out = [], [], [], [], []
+    for i, c, _nb, q, v, plant in _intervals(leg, sol):
+        sample_interval(plant, c, q, v, sol.tau[i], sol.t[i], sol.t[i + 1], dt, out)
     ts.append(sol.t[-1])
     qs.append(sol.q6[-1, 3:])
     vs.append(sol.v6[-1, 3:])

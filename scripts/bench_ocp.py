@@ -20,7 +20,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import time
 from dataclasses import replace
+
+import casadi as ca
 
 from jumpctl.model import LegModel
 from jumpctl.simulation import SimulationConfig, simulate
@@ -36,10 +39,6 @@ def _run(leg, settings, guess, repeat: int, compiled: bool = False, auto: bool =
     for _ in range(repeat):
         ocp = JumpOcp(leg, settings, compiled=compiled)
         if auto:  # CasADi's automatic derivatives of the whole NLP, for reference
-            import time
-
-            import casadi as ca
-
             t0 = time.perf_counter()
             opts = {
                 "ipopt": {
@@ -124,7 +123,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  solve-time ratio reference / default: {ref['solve'] / main_r['solve']:.2f}")
     if a.casadi_derivatives:
         auto = _run(leg, settings, guess, a.repeat, auto=True)
-        _print("reference, CasADi's automatic derivatives (MX)", auto, a.repeat, goal=False)
+        _print(
+            "reference, CasADi's automatic derivatives (MX; its build also counts jumpctl's own "
+            "derivative build, which it then does not use)",
+            auto,
+            a.repeat,
+            goal=False,
+        )
         print(f"  solve-time ratio reference / default: {auto['solve'] / main_r['solve']:.2f}")
     return 0
 

@@ -12,7 +12,8 @@ from jumpctl.actuators import default_actuators
 from jumpctl.cli import main
 from jumpctl.controllers import TrajectoryTracker
 from jumpctl.exceptions import ParameterError
-from jumpctl.landing import LandingConfig, heel_strike, simulate_landing, toe_impact
+from jumpctl.impact import heel_strike, toe_impact
+from jumpctl.landing import LandingConfig, simulate_landing
 from jumpctl.model import Contact, LegModel
 from jumpctl.results import load_result
 from jumpctl.simulation import SimulationConfig, simulate
@@ -111,6 +112,10 @@ def test_landing_start_rejects_a_jump_without_touchdown():
         LandingSettings(objective="softest")
     with pytest.raises(ParameterError, match="impact_duration"):
         LandingSettings(impact_duration_s=0.0)
+    with pytest.raises(ParameterError, match="cop_margin_m"):
+        LandingSettings(cop_margin_m=-0.01)
+    with pytest.raises(ParameterError, match="max_interval_s"):
+        LandingSettings(max_interval_s=0.0)
 
 
 def test_landing_derivatives_equal_casadis(leg, rng):

@@ -101,9 +101,6 @@ class TrajectoryTracker:
         if self.hold_final and not in_ref and contact != Contact.FLIGHT:
             self.mode = Mode.BRAKE
             acc = self.kp * (self.q[-1] - qj) - self.kd * vj
-            tau = np.zeros(3)
-            tau[self.mask] = H_new @ acc[self.mask] + b_new
-            return ControlOutput(tau, self.mode, float("nan"))
         elif not track:
             if contact == Contact.FLIGHT and self.mode != Mode.FLIGHT:
                 self.mode = Mode.FLIGHT
