@@ -1,19 +1,31 @@
-"""jumpctl: dynamics, control and optimal design of jumping legs with a biarticular link."""
+"""jumpctl: dynamics, control and optimal design of jumping legs with a biarticular link.
 
-__version__ = "0.1.0"
+The folders are the architecture; data flows one way, each layer using only those before it:
 
-from .actuators import Actuator, ActuatorSet, DCMotor, default_actuators  # noqa: E402
-from .exceptions import (  # noqa: E402
+``model`` (URDF, contact models, dynamics, impacts, link, actuators) → ``control``
+(Schur complement, squat jump, COG tracking, trajectory tracking) → ``sim`` (plant, hybrid
+contact loop, robot / human / landing set-ups, summaries) → ``ocp`` (trajectory optimisation)
+and ``study`` (recordings, lab sessions, sweeps) → ``io`` (result files) → ``report`` and
+``viewer`` (read files only) → ``cli``.
+"""
+
+from jumpctl import _compat
+from jumpctl.exceptions import (
     JumpctlError,
     ModelError,
     ParameterError,
     ResultFileError,
     SimulationError,
 )
-from .link import LinkParams  # noqa: E402
-from .model import Contact, LegModel  # noqa: E402
-from .results import load_result, write_result  # noqa: E402
-from .simulation import Activation, SimulationConfig, SimulationResult, simulate  # noqa: E402
+from jumpctl.io.results import load_result, write_result
+from jumpctl.model.actuators import Actuator, ActuatorSet, DCMotor, default_actuators
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.link import Activation, LinkParams
+from jumpctl.sim.robot import SimulationConfig, SimulationResult, simulate
+
+__version__ = "0.2.0"
+
+_compat.install()
 
 __all__ = [
     "__version__",

@@ -7,6 +7,7 @@ needs to fix the input (the offending field and value, the file, the solver stat
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -15,6 +16,9 @@ __all__ = [
     "ModelError",
     "SimulationError",
     "ResultFileError",
+    "DataError",
+    "ViewerError",
+    "OcpError",
 ]
 
 
@@ -64,3 +68,38 @@ class ResultFileError(JumpctlError):
     def __init__(self, message: str, path: str | None = None) -> None:
         self.path = path
         super().__init__(f"{path}: {message}" if path else message)
+
+
+class DataError(ParameterError):
+    """A recording is unusable; names the file and the column or property."""
+
+    def __init__(self, path: str | Path, what: str, reason: str) -> None:
+        super().__init__(f"{Path(path).name}: {what}", "", reason)
+        self.path = str(path)
+        self.what = what
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.what}: {self.reason}"
+
+
+class ViewerError(JumpctlError):
+    """The viewer could not be started (busy port, server failure)."""
+
+
+class OcpError(JumpctlError):
+    """IPOPT did not converge for any start; carries the best (last) iterate.
+
+    Attributes:
+        status: IPOPT's return status of the best iterate.
+        iterations: Its iteration count.
+        solution: The best iterate (an :class:`~jumpctl.ocp.problem.OcpSolution`, not optimal).
+    """
+
+    def __init__(self, solution: Any) -> None:
+        self.status = solution.status
+        self.iterations = solution.iterations
+        self.solution = solution
+        super().__init__(
+            f"IPOPT did not find an optimum from any start (best: {solution.status} after "
+            f"{solution.iterations} iterations); the last iterate is not optimal"
+        )

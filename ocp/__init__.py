@@ -1,8 +1,10 @@
-"""CasADi trajectory optimisation of the jump (issue 4: not implemented yet).
+"""Trajectory optimisation (installed as ``jumpctl.ocp``): CasADi programmes on the URDF's model.
 
-This package will hold the symbolic SX dynamics built from the same Pinocchio model and the
-multi-phase programme that co-optimises the joint trajectories, the link activation instant and
-its stiffness. Nothing here is usable yet; ``jumpctl simulate`` is the working entry point.
+The symbolic RNEA/CRBA read from the Pinocchio model (:mod:`.symbolic`), exact derivatives
+assembled per function (:mod:`.structured`), the transcriptions (:mod:`.transcription`), the
+optimal squat jump co-optimising trajectories, activation instant and stiffness
+(:mod:`.problem`, multistart in :mod:`.solve`), the optimal landing (:mod:`.landing`), the
+replay of an optimum in the simulator (:mod:`.replay`) and its summary (:mod:`.report`).
 """
 
 __all__: list[str] = []

@@ -3,7 +3,7 @@
 The chapter models the touchdown impact but stops there.
 
 Phases, each with its own free duration and Hermite–Simpson collocation on inverse dynamics
-(as in :mod:`ocp.problem`; no biarticular link — the wire is released at take-off):
+(as in :mod:`jumpctl.ocp.problem`; no biarticular link — the wire is released at take-off):
 
 1. **flight** (6-DOF air model): the leg may reposition its joints before touchdown (angular
    momentum about the COM is conserved by the dynamics); ends when the toe reaches the ground
@@ -40,19 +40,19 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pinocchio as pin
+from jumpctl.ocp.problem import TRANSCRIPTIONS, JumpOcpSettings, PhaseLibrary, actuator_lines
+from jumpctl.ocp.replay import sample_interval
+from jumpctl.ocp.structured import StructuredNlp
 
-from jumpctl.actuators import ActuatorSet, default_actuators
-from jumpctl.controllers import TrajectoryTracker
-from jumpctl.dynamics import ground_wrench
+from jumpctl.control import TrajectoryTracker
 from jumpctl.exceptions import ParameterError
-from jumpctl.landing import LandingConfig, simulate_landing
-from jumpctl.model import Contact, LegModel
-from jumpctl.posture import SquatSpec, squat_posture
-from jumpctl.simulation import Plant, SimulationResult
-
-from .problem import TRANSCRIPTIONS, JumpOcpSettings, PhaseLibrary, actuator_lines
-from .replay import sample_interval
-from .structured import StructuredNlp
+from jumpctl.model.actuators import ActuatorSet, default_actuators
+from jumpctl.model.dynamics import ground_wrench
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import SquatSpec, squat_posture
+from jumpctl.sim.landing import LandingConfig, simulate_landing
+from jumpctl.sim.plant import Plant
+from jumpctl.sim.robot import SimulationResult
 
 __all__ = [
     "LandingSettings",
@@ -635,7 +635,7 @@ def replay_landing(
 
     The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
     the re-integrated plan (in flight too), the contacts and impacts happen by physics
-    (:func:`jumpctl.landing.simulate_landing`), the reference is re-timed at the real touchdown
+    (:func:`jumpctl.sim.landing.simulate_landing`), the reference is re-timed at the real touchdown
     and heel strike (:class:`PhaseClock`), and the last posture is held at the end.
     """
     t, q, v, a, tau = landing_reference(leg, sol)

@@ -56,16 +56,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pinocchio as pin
+from jumpctl.ocp.structured import StructuredNlp
+from jumpctl.ocp.symbolic import SymbolicModel
+from jumpctl.ocp.transcription import hermite_simpson, rk4_step
 
-from jumpctl.actuators import ActuatorSet
-from jumpctl.dynamics import joint_stop_deceleration
 from jumpctl.exceptions import ModelError, ParameterError
-from jumpctl.model import Contact, LegModel
-from jumpctl.posture import SquatSpec, squat_posture
-
-from .structured import StructuredNlp
-from .symbolic import SymbolicModel
-from .transcription import hermite_simpson, rk4_step
+from jumpctl.model.actuators import ActuatorSet
+from jumpctl.model.dynamics import joint_stop_deceleration
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import SquatSpec, squat_posture
 
 __all__ = [
     "JumpOcpSettings",
@@ -288,7 +287,7 @@ class PhaseLibrary:
     """The SX functions of the phases (collocation intervals, node wrenches, link, ...).
 
     Each is built once per (contact, link engaged) and cached; shared by :class:`JumpOcp` and
-    the landing problem (:mod:`ocp.landing`).
+    the landing problem (:mod:`jumpctl.ocp.landing`).
 
     Args:
         leg: Leg model carrying the actuators' armature.
@@ -722,7 +721,7 @@ class JumpOcp(PhaseLibrary):
         self.t_before_link = (
             ca.Function("t_act", [wv], [t_before_link]) if t_before_link is not None else None
         )
-        # exact derivatives assembled from each function's own (see ocp.structured)
+        # exact derivatives assembled from each function's own (see jumpctl.ocp.structured)
         self.nlp, derivatives = rec.finalize(wv, f, ca.vertcat(*g))
         self.derivatives = derivatives
         ipopt = {

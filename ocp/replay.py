@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+from jumpctl.ocp.problem import OcpSolution
 
-from jumpctl.controllers import TrajectoryTracker
-from jumpctl.link import LinkParams
-from jumpctl.model import LegModel
-from jumpctl.simulation import Activation, Plant, SimulationConfig, simulate_with_controller
-
-from .problem import OcpSolution
+from jumpctl.control import TrajectoryTracker
+from jumpctl.model.leg import LegModel
+from jumpctl.model.link import Activation, LinkParams
+from jumpctl.sim.plant import Plant
+from jumpctl.sim.robot import SimulationConfig, simulate_with_controller
 
 __all__ = ["dynamics_gaps", "replay", "dense_reference", "sample_interval"]
 
@@ -41,7 +41,7 @@ def dynamics_gaps(leg: LegModel, sol: OcpSolution, substeps: int = 8) -> float:
     """Largest state mismatch when each interval is re-integrated with Pinocchio.
 
     Every interval is integrated from its start node with its torque by
-    :class:`jumpctl.simulation.Plant` (ABA, RK4 with ``substeps`` steps) and compared with the
+    :class:`jumpctl.sim.robot.Plant` (ABA, RK4 with ``substeps`` steps) and compared with the
     next node, in the interval's contact model; returns max |Δx| (rad, rad/s, m, m/s mixed).
     """
     worst = 0.0
@@ -98,7 +98,7 @@ def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0):
 
     The optimal torques are fed forward and the Schur-complement PD of eqs. (25)–(26) corrects
     the joints towards the re-integrated optimal trajectory; contact phases switch by physics.
-    Returns the :class:`~jumpctl.simulation.SimulationResult` of the replay.
+    Returns the :class:`~jumpctl.sim.robot.SimulationResult` of the replay.
     """
     s = sol.settings
     t, qj, vj, aj, tau = dense_reference(leg, sol)

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from jumpctl.ocp.problem import TRANSCRIPTIONS, OcpSolution
 
-from jumpctl.model import Contact, LegModel
-from jumpctl.results import write_npz_atomic, write_result
-
-from .problem import TRANSCRIPTIONS, OcpSolution
+from jumpctl.io.results import write_npz_atomic, write_result
+from jumpctl.model.leg import Contact, LegModel
 
 __all__ = ["solution_summary", "write_solution"]
 
@@ -34,7 +33,7 @@ def solution_summary(
     rs = dict(replay.summary)
     # optimum's own take-off state
     last = len(sol.t) - 1
-    from jumpctl.dynamics import com_state
+    from jumpctl.model.dynamics import com_state
 
     air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
     com, vcom, _, _ = com_state(air, d, sol.q6[last], sol.v6[last])

@@ -17,14 +17,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
+from jumpctl.ocp.problem import LAYOUTS, JumpOcp, JumpOcpSettings, OcpSolution
+from jumpctl.ocp.replay import dynamics_gaps
 
-from jumpctl.exceptions import JumpctlError, ParameterError
-from jumpctl.model import Contact, LegModel
-from jumpctl.posture import squat_posture
-from jumpctl.simulation import SimulationConfig, simulate
-
-from .problem import LAYOUTS, JumpOcp, JumpOcpSettings, OcpSolution
-from .replay import dynamics_gaps
+from jumpctl.exceptions import OcpError, ParameterError
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import squat_posture
+from jumpctl.sim.robot import SimulationConfig, simulate
 
 __all__ = [
     "OcpError",
@@ -46,25 +45,6 @@ class SerialExecutor(Executor):
         except BaseException as exc:  # handed to the caller through the future
             fut.set_exception(exc)
         return fut
-
-
-class OcpError(JumpctlError):
-    """IPOPT did not converge for any start; carries the best (last) iterate.
-
-    Attributes:
-        status: IPOPT's return status of the best iterate.
-        iterations: Its iteration count.
-        solution: The best iterate (not optimal).
-    """
-
-    def __init__(self, solution: OcpSolution) -> None:
-        self.status = solution.status
-        self.iterations = solution.iterations
-        self.solution = solution
-        super().__init__(
-            f"IPOPT did not find an optimum from any start (best: {solution.status} after "
-            f"{solution.iterations} iterations); the last iterate is not optimal"
-        )
 
 
 @dataclass(frozen=True)
@@ -199,7 +179,7 @@ def solve_jump(
         stiffness_guesses: Initial stiffnesses tried when the stiffness is free [N/m].
         max_dynamics_gap: A converged start counts only if re-integrating its intervals with
             Pinocchio moves no state by more than this (rad, rad/s mixed).
-        compiled: Solve compiled NLPs (see :class:`~ocp.problem.JumpOcp`).
+        compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.problem.JumpOcp`).
 
     Raises:
         OcpError: no start converged (carries the best iterate).

@@ -16,12 +16,12 @@ import numpy as np
 import pinocchio as pin
 
 from jumpctl import SimulationConfig, simulate
-from jumpctl.actuators import ActuatorSet
-from jumpctl.controllers import JumpControllerParams, SquatJumpController
-from jumpctl.link import LinkParams
-from jumpctl.model import Contact, LegModel
-from jumpctl.posture import squat_posture
-from jumpctl.simulation import Plant
+from jumpctl.control import JumpControllerParams, SquatJumpController
+from jumpctl.model.actuators import ActuatorSet
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.link import LinkParams
+from jumpctl.model.posture import squat_posture
+from jumpctl.sim.plant import Plant
 
 
 def _median(fn, n_inner: int, repeat: int) -> float:

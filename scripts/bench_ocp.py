@@ -24,11 +24,11 @@ import time
 from dataclasses import replace
 
 import casadi as ca
+from jumpctl.ocp.problem import TRANSCRIPTIONS, JumpOcp, JumpOcpSettings
+from jumpctl.ocp.solve import initial_guess_times
 
-from jumpctl.model import LegModel
-from jumpctl.simulation import SimulationConfig, simulate
-from ocp.problem import TRANSCRIPTIONS, JumpOcp, JumpOcpSettings
-from ocp.solve import initial_guess_times
+from jumpctl.model.leg import LegModel
+from jumpctl.sim.robot import SimulationConfig, simulate
 
 _PARTS = ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "nlp_g", "nlp_f")
 

@@ -19,10 +19,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from jumpctl.human import HumanLink, HumanSubject
-from jumpctl.human_sim import HumanJumpConfig, human_leg, simulate_human
-from jumpctl.simulation import Activation
-from jumpctl.sweep import SweepSpec, cases_for, run_cases
+from jumpctl.model.human import HumanLink, HumanSubject
+from jumpctl.model.link import Activation
+from jumpctl.sim.human import HumanJumpConfig, human_leg, simulate_human
+from jumpctl.study.sweep import SweepSpec, cases_for, run_cases
 
 
 def _rate(cases, workers: int) -> float:

@@ -26,10 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from jumpctl import LinkParams, SimulationConfig, simulate
-from jumpctl.actuators import ActuatorSet, default_actuators
 from jumpctl.exceptions import ParameterError
-from jumpctl.model import LegModel
-from jumpctl.simulation import Activation, SimulationResult
+from jumpctl.model.actuators import ActuatorSet, default_actuators
+from jumpctl.model.leg import LegModel
+from jumpctl.model.link import Activation
+from jumpctl.sim.robot import SimulationResult
 
 KNEE_DEG = (90.0, 70.0, 55.0, 40.0)  # 90 > the squat's 70 deg: engaged from the start
 STIFFNESS = (3000.0, 10000.0, 30000.0)

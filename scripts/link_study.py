@@ -1,7 +1,7 @@
 """Where does the link pay? Optimal jumps with and without the biarticular link.
 
-With jumpctl's optimal control (``ocp.solve.solve_jump``: every phase layout, two guesses each)
-this script measures, under the same actuators:
+With jumpctl's optimal control (``jumpctl.ocp.solve.solve_jump``: every phase layout, two guesses
+each) this script measures, under the same actuators:
 
 1. the optimal jump with and without the link for the chapter's actuators;
 2. the same as the ankle motor is weakened from the default (20 N·m) down to none;
@@ -24,14 +24,14 @@ import math
 from pathlib import Path
 
 import numpy as np
+from jumpctl.ocp.problem import JumpOcpSettings
+from jumpctl.ocp.solve import solve_jump
 
-from jumpctl.actuators import default_actuators
 from jumpctl.exceptions import JumpctlError
-from jumpctl.link import LinkParams
-from jumpctl.model import LegModel
-from jumpctl.simulation import Activation, SimulationConfig, simulate
-from ocp.problem import JumpOcpSettings
-from ocp.solve import solve_jump
+from jumpctl.model.actuators import default_actuators
+from jumpctl.model.leg import LegModel
+from jumpctl.model.link import Activation, LinkParams
+from jumpctl.sim.robot import SimulationConfig, simulate
 
 
 def actuators(ankle_Nm: float | None = None, voltage_V: float | None = None):

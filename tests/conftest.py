@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from jumpctl.actuators import ActuatorSet
-from jumpctl.model import LegModel
+from jumpctl.model.actuators import ActuatorSet
+from jumpctl.model.leg import LegModel
 
 
 @pytest.fixture(scope="session")

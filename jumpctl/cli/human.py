@@ -1,0 +1,341 @@
+"""The human-jump commands of ``jumpctl`` (§2 of the chapter).
+
+``human-model``, ``simulate-human``, ``synth-session``, ``analyze`` and ``sweep``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.io.atomic import atomic_write_text
+from jumpctl.io.results import write_result
+from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject, write_human_urdf
+from jumpctl.model.link import Activation
+
+__all__ = ["add_parsers", "run"]
+
+_DEFAULT = HumanSubject()
+_LINK = HumanLink()
+
+
+def finite(text: str) -> float:
+    """Parse a finite float (an argparse type)."""
+    try:
+        x = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from exc
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return x
+
+
+def _subject_args(p: argparse.ArgumentParser, mass: bool = True) -> None:
+    p.add_argument(
+        "--height-m", type=finite, default=_DEFAULT.height_m, help="stature [m] (default 1.803)"
+    )
+    if mass:
+        p.add_argument(
+            "--mass-kg",
+            type=finite,
+            default=_DEFAULT.mass_kg,
+            help="body mass [kg] (default 77.1)",
+        )
+    p.add_argument("--sex", default="male", choices=["male", "female"], help="de Leva table")
+
+
+def _link_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--k-at",
+        type=finite,
+        default=_LINK.k_at_N_per_m,
+        metavar="N_PER_M",
+        help="Achilles tendon stiffness, both legs [N/m] (default %(default).0f)",
+    )
+    p.add_argument(
+        "--k-ga",
+        type=finite,
+        default=_LINK.k_ga_N_per_m,
+        metavar="N_PER_M",
+        help="gastrocnemius stiffness, both legs [N/m] (default %(default).0f)",
+    )
+    p.add_argument(
+        "--damping",
+        type=finite,
+        default=_LINK.damping_N_s_per_m,
+        metavar="N_S_PER_M",
+        help="gastrocnemius damping, both legs [N s/m] (default %(default).0f)",
+    )
+
+
+def _exec_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all)")
+    p.add_argument(
+        "--executor",
+        metavar="MODULE:FACTORY",
+        help="run the cases on the concurrent.futures executor that FACTORY() returns (e.g. a "
+        "Dask or Ray executor for a cluster)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _executor(spec: str | None):
+    """The executor named by ``--executor MODULE:FACTORY`` (None: the default pool)."""
+    if spec is None:
+        return None
+    import importlib
+
+    mod, _, fn = spec.partition(":")
+    if not mod or not fn:
+        raise ParameterError("--executor", spec, "must be MODULE:FACTORY")
+    try:
+        factory = getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError) as exc:
+        raise ParameterError("--executor", spec, f"cannot be imported ({exc})") from exc
+    ex = factory()
+    if not hasattr(ex, "submit"):
+        raise ParameterError("--executor", spec, "did not return an executor (no submit())")
+    return ex
+
+
+def add_parsers(sub) -> None:
+    """Register the human commands on the ``jumpctl`` sub-parser set."""
+    h = sub.add_parser("human-model", help="write a subject-scaled human URDF (de Leva 1996)")
+    _subject_args(h)
+    h.add_argument("--out", type=Path, required=True, help="output directory")
+
+    s = sub.add_parser("simulate-human", help="simulate a human countermovement jump (§2)")
+    _subject_args(s)
+    _link_args(s)
+    s.add_argument("--no-link", action="store_true", help="no gastrocnemius link")
+    g = s.add_mutually_exclusive_group()
+    g.add_argument("--activation-time", type=finite, metavar="S", help="activation instant [s]")
+    g.add_argument(
+        "--activation-knee-deg",
+        type=finite,
+        metavar="DEG",
+        help="activate when the extending knee reaches this flexion [deg]",
+    )
+    s.add_argument("--out", type=Path, default=Path("runs/human"), help="output directory")
+
+    y = sub.add_parser(
+        "synth-session",
+        help="render plate, ankle, EMG and free-vibration files of a virtual subject",
+    )
+    _subject_args(y)
+    _link_args(y)
+    y.set_defaults(k_at=8.0e5)
+    y.add_argument("--activation-time", type=finite, default=0.675, help="activation instant [s]")
+    y.add_argument("--seed", type=int, default=0, help="noise seed")
+    y.add_argument("--out", type=Path, required=True, help="output directory")
+
+    a = sub.add_parser("analyze", help="process one subject's recordings (§2.2) and optimise")
+    a.add_argument("--plate", type=Path, required=True, help="force plate CSV (time_s, force_z_N)")
+    a.add_argument("--ankle", type=Path, required=True, help="ankle marker CSV (time_s, ankle_z_m)")
+    a.add_argument("--emg", type=Path, required=True, help="EMG CSV (time_s, emg_V)")
+    a.add_argument("--vibration", type=Path, help="free-vibration CSV (time_s, angle_rad)")
+    a.add_argument(
+        "--vibration-inertia",
+        type=finite,
+        default=0.6,
+        metavar="KG_M2",
+        help="moment of inertia of the free-vibration load about the ankle [kg m^2]",
+    )
+    _subject_args(a, mass=False)
+    a.add_argument(
+        "--emg-lowpass",
+        type=finite,
+        default=15.0,
+        metavar="HZ",
+        help="low-pass corner of the EMG envelope [Hz] (default 15)",
+    )
+    a.add_argument(
+        "--k-ga",
+        type=finite,
+        default=_LINK.k_ga_N_per_m,
+        metavar="N_PER_M",
+        help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
+    )
+    _exec_args(a)
+    a.add_argument("--out", type=Path, required=True, help="output directory")
+
+    w = sub.add_parser("sweep", help="activation x tendon-stiffness study (Fig. 4)")
+    _subject_args(w)
+    w.add_argument(
+        "--cohort", type=int, metavar="N", help="N virtual subjects from the chapter's spread"
+    )
+    w.add_argument("--seed", type=int, default=0, help="cohort seed")
+    w.add_argument("--k-min", type=finite, default=1e5, help="lowest k_AT, both legs [N/m]")
+    w.add_argument("--k-max", type=finite, default=1e7, help="highest k_AT [N/m]")
+    w.add_argument("--n-k", type=int, default=9, help="stiffness values (log spaced)")
+    w.add_argument("--t-min", type=finite, default=0.55, help="earliest activation [s]")
+    w.add_argument("--t-max", type=finite, default=0.84, help="latest activation [s]")
+    w.add_argument("--n-t", type=int, default=13, help="activation instants")
+    w.add_argument(
+        "--k-ga", type=finite, default=_LINK.k_ga_N_per_m, help="gastrocnemius stiffness [N/m]"
+    )
+    w.add_argument(
+        "--damping", type=finite, default=_LINK.damping_N_s_per_m, help="damping [N s/m]"
+    )
+    _exec_args(w)
+    w.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
+
+
+COMMANDS = ("human-model", "simulate-human", "synth-session", "analyze", "sweep")
+
+
+def _positive(name: str, value: float) -> None:
+    if not value > 0:
+        raise ParameterError(name, value, "must be > 0")
+
+
+def run(a: argparse.Namespace) -> int:
+    """Run one of :data:`COMMANDS`."""
+    if a.command == "human-model":
+        subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
+        path = write_human_urdf(a.out, subj)
+        d = HumanDescription.from_subject(subj)
+        table = {
+            "subject": {"height_m": subj.height_m, "mass_kg": subj.mass_kg, "sex": subj.sex},
+            "segments": {
+                k: {
+                    "mass_kg": v.mass_kg,
+                    "length_m": v.length_m,
+                    "com_from_proximal_m": v.com_from_proximal_m,
+                    "inertia_com_kg_m2": v.inertia_com_kg_m2,
+                }
+                for k, v in d.segments.items()
+            },
+            "ankle_in_foot_m": d.ankle_in_foot,
+            "heel_in_foot_m": d.heel_in_foot,
+            "achilles_insertion_in_foot_m": d.insertion_b_in_foot,
+            "gastrocnemius_origin_from_knee_m": d.insertion_c_from_knee,
+            "achilles_moment_arm_m": d.achilles_moment_arm_m,
+        }
+        atomic_write_text(Path(a.out) / "human_model.json", json.dumps(table, indent=2) + "\n")
+        print(f"wrote {path} ({d.mass_kg:.2f} kg, {subj.height_m:.3f} m)")
+        return 0
+    if a.command == "simulate-human":
+        from jumpctl.sim.human import HumanJumpConfig, human_leg, simulate_human
+
+        subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
+        link = None if a.no_link else HumanLink(a.k_ga, a.k_at, a.damping)
+        if a.activation_knee_deg is not None:
+            act = Activation(knee_angle_rad=math.radians(a.activation_knee_deg))
+        else:
+            act = Activation(
+                time_s=0.675 if a.activation_time is None else a.activation_time,
+                knee_angle_rad=None,
+            )
+        cfg = HumanJumpConfig(subject=subj, link=link, activation=act)
+        res = simulate_human(cfg)
+        leg = human_leg(subj)
+        out = write_result(a.out, res.summary, res.arrays)
+        atomic_write_text(Path(out) / "human.urdf", leg.urdf_text)
+        s = res.summary
+        print(
+            f"jump height {s['jump_height_m']:.4f} m, activation at "
+            f"{s['activation_knee_angle_deg'] or float('nan'):.1f} deg knee -> {out}"
+        )
+        return 0
+    if a.command == "synth-session":
+        from jumpctl.study.lab import render_session
+
+        subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
+        truth = render_session(
+            a.out, subj, HumanLink(a.k_ga, a.k_at, a.damping), a.activation_time, a.seed
+        )
+        print(
+            f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json into {a.out} "
+            f"(jump {truth['jump_height_m']:.3f} m, activation {truth['activation_time_s']:.3f} s)"
+        )
+        return 0
+    if a.command == "analyze":
+        from jumpctl.study.lab import analyze_session
+
+        HumanSubject(a.height_m, 70.0, a.sex)  # validates the stature first
+        ex = _executor(a.executor)
+        try:
+            s = analyze_session(
+                a.plate,
+                a.ankle,
+                a.emg,
+                a.out,
+                a.height_m,
+                a.sex,
+                vibration=a.vibration,
+                vibration_inertia_kg_m2=a.vibration_inertia,
+                k_ga_N_per_m=a.k_ga,
+                emg_lowpass_Hz=a.emg_lowpass,
+                executor=ex,
+                workers=a.workers,
+                progress=not a.no_progress,
+            )
+        finally:
+            if ex is not None and hasattr(ex, "shutdown"):
+                ex.shutdown()
+        parts = (
+            f"mass {s['body_mass_kg']:.2f} kg",
+            f"measured jump {s['measured_jump_height_m']:.3f} m",
+            f"activation {s['activation_time_s']:.3f} s",
+            f"simulated {s['simulated_jump_height_m']:.3f} m",
+            f"optimum {s['optimal_jump_height_m']:.3f} m at k_AT "
+            f"{s['optimal_stiffness_N_per_m']:.3g} N/m",
+        )
+        print(", ".join(parts) + f" -> {a.out}")
+        return 0
+    if a.command == "sweep":
+        from jumpctl.study.sweep import SweepSpec, cohort, study
+
+        for name in ("k_min", "k_max", "k_ga"):
+            _positive(f"--{name.replace('_', '-')}", getattr(a, name))
+        if a.k_min >= a.k_max:
+            raise ParameterError("--k-min/--k-max", (a.k_min, a.k_max), "min must be < max")
+        if a.t_min >= a.t_max:
+            raise ParameterError("--t-min/--t-max", (a.t_min, a.t_max), "min must be < max")
+        for name in ("n_k", "n_t"):
+            if getattr(a, name) < 3:
+                raise ParameterError(
+                    f"--{name.replace('_', '-')}", getattr(a, name), "must be >= 3"
+                )
+        spec = SweepSpec(
+            stiffness_N_per_m=tuple(np.geomspace(a.k_min, a.k_max, a.n_k).tolist()),
+            activation_times_s=tuple(np.linspace(a.t_min, a.t_max, a.n_t).tolist()),
+            k_ga_N_per_m=a.k_ga,
+            damping_N_s_per_m=a.damping,
+        )
+        if a.cohort is not None:
+            members = cohort(a.cohort, a.seed)
+            subjects = [m[0] for m in members]
+            own = [m[1] for m in members]
+        else:
+            subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
+            subjects, own = [subj], [_LINK.k_at_N_per_m]
+        ex = _executor(a.executor)
+        try:
+            s = study(
+                subjects,
+                spec,
+                a.out,
+                own,
+                executor=ex,
+                workers=a.workers,
+                progress=not a.no_progress,
+            )
+        finally:
+            if ex is not None and hasattr(ex, "shutdown"):
+                ex.shutdown()
+        best = s["subjects"]
+        print(
+            f"{s['n_cases']} cases ({s['n_failed']} failed) in {s['wall_time_s']:.1f} s; optimal "
+            f"k_AT {np.median([b['optimal_k_at_N_per_m'] for b in best]):.3g} N/m (median), "
+            f"interior optima: activation {s['activation_optimum_interior_all']}, stiffness "
+            f"{s['stiffness_optimum_interior_all']} -> {a.out}"
+        )
+        return 0
+    raise ParameterError("command", a.command, "unknown")  # pragma: no cover

@@ -1,0 +1,173 @@
+"""Schur-complement control of an underactuated system (eqs. 20–26 of the chapter).
+
+Partition the DOFs into passive (index set 1, τ₁ = 0) and actuated (set 2). From
+``H q̈ + C + g = [0; τ₂]`` the passive accelerations are eliminated (eq. 22):
+
+    q̈₁ = −H₁₁⁻¹ (H₁₂ q̈₂ + C₁ + g₁),
+
+which leaves the reduced model of eq. (24):
+
+    H_new = H₂₂ − H₂₁ H₁₁⁻¹ H₁₂,  C_new = C₂ − H₂₁ H₁₁⁻¹ C₁,  g_new = g₂ − H₂₁ H₁₁⁻¹ g₁,
+    H_new q̈₂ + C_new + g_new = τ₂.
+
+Eq. (25) writes ``C_new q̇₂c``; we follow eq. (17), where C is the vector of Coriolis and
+centrifugal forces, so the control law is ``τ₂c = H_new q̈₂c + C_new + g_new`` with
+``q̈₂c = q̈₂d + K_p e + K_d ė`` (eq. 26). Known generalised forces that are not motor torques
+(the biarticular link, passive joint springs) enter as ``C − Q_known``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.dynamics import terms
+
+__all__ = ["schur_complement", "passive_acceleration_map", "SchurController"]
+
+
+def _split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    p = np.array(sorted(set(int(i) for i in passive)), dtype=int)
+    if p.size and (p.min() < 0 or p.max() >= n):
+        raise ParameterError("passive", list(passive), f"indices must be in [0, {n})")
+    a = np.array([i for i in range(n) if i not in set(p.tolist())], dtype=int)
+    return p, a
+
+
+def schur_complement(
+    H: np.ndarray, C: np.ndarray, g: np.ndarray, passive: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reduced dynamics of the actuated DOFs, eq. (24).
+
+    Args:
+        H: Inertia matrix (n × n).
+        C: Coriolis/centrifugal vector (n), possibly minus known generalised forces.
+        g: Gravity vector (n).
+        passive: Indices of the passive DOFs (in any order; the others are actuated, kept in
+            increasing order).
+
+    Returns:
+        (H_new, C_new, g_new) of the actuated DOFs.
+    """
+    H = np.asarray(H, float)
+    n = H.shape[0]
+    p, a = _split(n, passive)
+    if p.size == 0:
+        return H.copy(), np.asarray(C, float).copy(), np.asarray(g, float).copy()
+    H11 = H[np.ix_(p, p)]
+    H21 = H[np.ix_(a, p)]
+    X = np.linalg.solve(H11, np.column_stack([H[np.ix_(p, a)], C[p], g[p]]))  # H11^-1 [H12 C1 g1]
+    na = a.size
+    H_new = H[np.ix_(a, a)] - H21 @ X[:, :na]
+    C_new = C[a] - H21 @ X[:, na]
+    g_new = g[a] - H21 @ X[:, na + 1]
+    return 0.5 * (H_new + H_new.T), C_new, g_new
+
+
+def passive_acceleration_map(
+    H: np.ndarray, bias: np.ndarray, passive: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Matrices (N, n) with q̈ = N q̈₂ + n for every q̈₂ (eq. 22 applied to all DOFs).
+
+    Args:
+        H: Inertia matrix.
+        bias: C + g − Q_known.
+        passive: Passive DOF indices.
+    """
+    n = H.shape[0]
+    p, a = _split(n, passive)
+    N = np.zeros((n, a.size))
+    N[a, np.arange(a.size)] = 1.0
+    drift = np.zeros(n)
+    if p.size:
+        X = np.linalg.solve(H[np.ix_(p, p)], np.column_stack([H[np.ix_(p, a)], bias[p]]))
+        N[p] = -X[:, : a.size]
+        drift[p] = -X[:, a.size]
+    return N, drift
+
+
+class SchurController:
+    """Computed-torque control of the actuated DOFs of any Pinocchio model, eqs. (25)–(26).
+
+    Args:
+        model: Pinocchio model.
+        passive: Indices (in v) of DOFs without an actuator.
+        kp: Proportional gain(s) K_p [1/s²] (scalar or per actuated DOF).
+        kd: Derivative gain(s) K_d [1/s].
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        passive: Sequence[int],
+        kp: float | np.ndarray = 400.0,
+        kd: float | np.ndarray = 40.0,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.passive, self.actuated = _split(model.nv, passive)
+        self.kp = np.broadcast_to(np.asarray(kp, float), self.actuated.shape).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, float), self.actuated.shape).copy()
+        if np.any(self.kp < 0) or np.any(self.kd < 0):
+            raise ParameterError("kp/kd", (kp, kd), "gains must be >= 0")
+
+    def reduced(
+        self, q: np.ndarray, v: np.ndarray, known_force: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H_new, C_new, g_new) at (q, v) with ``known_force`` moved into C."""
+        t = terms(self.model, self.data, q, v)
+        C = t.C if known_force is None else t.C - known_force
+        return schur_complement(t.H, C, t.g, self.passive)
+
+    def torque_for_acceleration(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a2c: np.ndarray,
+        known_force: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """τ₂ = H_new q̈₂c + C_new + g_new (eq. 25)."""
+        H_new, C_new, g_new = self.reduced(q, v, known_force)
+        return H_new @ a2c + C_new + g_new
+
+    def control_acceleration(
+        self, q: np.ndarray, v: np.ndarray, q2d: np.ndarray, v2d: np.ndarray, a2d: np.ndarray
+    ) -> np.ndarray:
+        """q̈₂c = q̈₂d + K_p (q₂d − q₂) + K_d (q̇₂d − q̇₂) (eq. 26)."""
+        e = q2d - q[self.actuated]
+        de = v2d - v[self.actuated]
+        return a2d + self.kp * e + self.kd * de
+
+    def torque(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        q2d: np.ndarray,
+        v2d: np.ndarray,
+        a2d: np.ndarray,
+        known_force: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Control torque τ₂c of the actuated DOFs (eqs. 25–26).
+
+        Raises:
+            ParameterError: an input is not finite or has the wrong size.
+        """
+        n, na = self.model.nv, self.actuated.size
+        for name, x, size in (
+            ("q", q, n),
+            ("v", v, n),
+            ("q2d", q2d, na),
+            ("v2d", v2d, na),
+            ("a2d", a2d, na),
+        ):
+            x = np.asarray(x, float)
+            if x.shape != (size,):
+                raise ParameterError(name, x.shape, f"must have shape ({size},)")
+            if not np.all(np.isfinite(x)):
+                raise ParameterError(name, x.tolist(), "contains NaN or inf")
+        return self.torque_for_acceleration(
+            q, v, self.control_acceleration(q, v, q2d, v2d, a2d), known_force
+        )

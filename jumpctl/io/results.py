@@ -1,0 +1,147 @@
+"""Result files: ``summary.json`` + ``trajectory.npz``, the contract between computing and looking.
+
+Both files are written through a temporary file and an atomic rename, so a directory never holds
+a half-written result. ``trajectory.npz`` contains plain numeric arrays only and loads with
+``numpy.load(..., allow_pickle=False)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from jumpctl.exceptions import ResultFileError
+from jumpctl.io.atomic import atomic_write
+
+__all__ = [
+    "write_result",
+    "write_npz_atomic",
+    "load_result",
+    "REQUIRED_ARRAYS",
+    "REQUIRED_SUMMARY_KEYS",
+    "to_jsonable",
+]
+
+REQUIRED_ARRAYS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "phase",
+    "link_force_N",
+    "com_position",
+    "com_velocity",
+    "grf",
+)
+REQUIRED_SUMMARY_KEYS = (
+    "model",
+    "link_enabled",
+    "stiffness_N_per_m",
+    "activation_time_s",
+    "takeoff_time_s",
+    "jump_height_m",
+    "flight_height_m",
+    "com_rise_from_start_m",
+    "max_abs_torque_Nm",
+    "positive_work_J",
+    "mass_kg",
+    "gravity_mps2",
+)
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert numpy scalars/arrays and non-finite floats (→ None) into plain JSON values."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    return obj
+
+
+def write_npz_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """Write numeric arrays to an ``.npz`` through a temporary file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+
+    atomic_write(path, write)
+    return path
+
+
+def write_result(out_dir: str | Path, summary: dict, arrays: dict[str, np.ndarray]) -> Path:
+    """Write ``summary.json`` and ``trajectory.npz`` into ``out_dir`` (created if needed)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    clean = {}
+    for k, a in arrays.items():
+        arr = np.asarray(a)
+        if arr.dtype == object:
+            raise ResultFileError(f"array '{k}' is not numeric", str(out))
+        clean[k] = arr
+
+    def write_npz(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **clean)
+
+    def write_json(tmp: str) -> None:
+        with open(tmp, "w") as fh:
+            json.dump(to_jsonable(summary), fh, indent=2, sort_keys=False)
+            fh.write("\n")
+
+    atomic_write(out / "trajectory.npz", write_npz)
+    atomic_write(out / "summary.json", write_json)
+    return out
+
+
+def load_result(result_dir: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """Load and validate a result directory; returns (summary, arrays).
+
+    Raises:
+        ResultFileError: a file is missing, unreadable, truncated or lacks required content.
+    """
+    d = Path(result_dir)
+    if not d.is_dir():
+        raise ResultFileError("result directory not found", str(d))
+    sj, tz = d / "summary.json", d / "trajectory.npz"
+    for f in (sj, tz):
+        if not f.is_file():
+            raise ResultFileError("missing result file", str(f))
+    try:
+        summary = json.loads(sj.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ResultFileError(f"corrupt JSON ({exc})", str(sj)) from exc
+    if not isinstance(summary, dict):
+        raise ResultFileError("summary is not a JSON object", str(sj))
+    missing = [k for k in REQUIRED_SUMMARY_KEYS if k not in summary]
+    if missing:
+        raise ResultFileError(f"summary lacks keys {missing}", str(sj))
+    try:
+        with np.load(tz, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ResultFileError(f"corrupt or truncated npz ({exc})", str(tz)) from exc
+    missing = [k for k in REQUIRED_ARRAYS if k not in arrays]
+    if missing:
+        raise ResultFileError(f"trajectory lacks arrays {missing}", str(tz))
+    n = arrays["t"].shape[0]
+    bad = [k for k in REQUIRED_ARRAYS if arrays[k].shape[0] != n]
+    if bad:
+        raise ResultFileError(f"arrays {bad} do not match the length of t ({n})", str(tz))
+    return summary, arrays

@@ -1,0 +1,266 @@
+"""DC motor + gear actuator model: torque–speed line, current limit, reflected rotor inertia.
+
+A brushed DC motor supplied at a voltage |V| ≤ V_s through an amplifier that limits the current
+to i_max delivers a motor torque (steady state, inductance neglected)
+
+    τ_m ∈ [ k_t (−V_s − k_e ω_m) / R ,  k_t (V_s − k_e ω_m) / R ],   |τ_m| ≤ k_t i_max,
+
+with ω_m = N q̇ the motor speed. The ideal-motor identity k_t = k_e (SI) lets everything follow
+from the datasheet's nominal voltage V_n, stall torque τ_s and no-load speed ω_0:
+k_e = V_n / ω_0 and R = k_t V_n / τ_s. The joint torque is η N τ_m (gear ratio N, efficiency η,
+applied in both directions for simplicity), and the rotor's inertia appears at the joint as
+N² J_rotor (Pinocchio's ``armature``). This neglects the rotor's gyroscopic coupling with the
+segment it is mounted on (relative size ~1/N).
+
+Default: the chapter's Maxon RE 40 with a 1:8 gear. maxon catalogue, "RE 40 Ø40 mm, Graphite
+Brushes, 150 Watt", order number 148867 (48 V winding): nominal voltage 48 V, no-load speed
+7580 rpm, stall torque 2500 mN·m, torque constant 60.3 mN·m/A, terminal resistance 1.16 Ω,
+rotor inertia 138 g·cm². (Internal consistency, tested: k_t V/R = 2.50 N·m; speed constant
+158 rpm/V × 48 V = 7584 rpm.) With η = 1 and no extra current limit the joint stall torque is
+8 × 2.5 = 20 N·m, the chapter's ±20 N·m.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from jumpctl.exceptions import ParameterError
+
+__all__ = ["DCMotor", "Actuator", "ActuatorSet", "MAXON_RE40_48V", "default_actuators"]
+
+RPM = 2.0 * math.pi / 60.0
+
+
+def _positive(name: str, value: float, allow_zero: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    ok = ok and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise ParameterError(
+            name, value, "must be a finite number " + (">= 0" if allow_zero else "> 0")
+        )
+
+
+@dataclass(frozen=True)
+class DCMotor:
+    """Datasheet values of a brushed DC motor.
+
+    Attributes:
+        name: Catalogue designation.
+        nominal_voltage_V: Winding's nominal voltage V_n [V].
+        stall_torque_Nm: Stall torque at V_n [N·m].
+        no_load_speed_rad_per_s: No-load speed at V_n [rad/s].
+        rotor_inertia_kg_m2: Rotor inertia [kg·m²].
+    """
+
+    name: str
+    nominal_voltage_V: float
+    stall_torque_Nm: float
+    no_load_speed_rad_per_s: float
+    rotor_inertia_kg_m2: float
+
+    def __post_init__(self) -> None:
+        _positive("nominal_voltage_V", self.nominal_voltage_V)
+        _positive("stall_torque_Nm", self.stall_torque_Nm)
+        _positive("no_load_speed_rad_per_s", self.no_load_speed_rad_per_s)
+        _positive("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, allow_zero=True)
+
+    @property
+    def torque_constant_Nm_per_A(self) -> float:
+        """k_t = k_e = V_n / ω_0 [N·m/A]."""
+        return self.nominal_voltage_V / self.no_load_speed_rad_per_s
+
+    @property
+    def terminal_resistance_ohm(self) -> float:
+        """R = k_t V_n / τ_s [Ω]."""
+        return self.torque_constant_Nm_per_A * self.nominal_voltage_V / self.stall_torque_Nm
+
+
+MAXON_RE40_48V = DCMotor(
+    name="maxon RE 40, 150 W, 48 V (order no. 148867)",
+    nominal_voltage_V=48.0,
+    stall_torque_Nm=2.5,
+    no_load_speed_rad_per_s=7580.0 * RPM,
+    rotor_inertia_kg_m2=138e-7,  # 138 g cm^2
+)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """A motor behind a gear at one joint.
+
+    Attributes:
+        motor: The DC motor.
+        gear_ratio: N (joint speed × N = motor speed) > 0.
+        gear_efficiency: η in (0, 1].
+        supply_voltage_V: Supply voltage V_s [V] (default: the motor's nominal voltage).
+        current_limit_A: Amplifier current limit [A] (default: the motor's stall current at
+            its nominal voltage, so the joint torque never exceeds the datasheet stall torque
+            times η N, also when the motor is back-driven).
+    """
+
+    motor: DCMotor = MAXON_RE40_48V
+    gear_ratio: float = 8.0
+    gear_efficiency: float = 1.0
+    supply_voltage_V: float | None = None
+    current_limit_A: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("gear_ratio", self.gear_ratio)
+        if not (math.isfinite(self.gear_efficiency) and 0 < self.gear_efficiency <= 1):
+            raise ParameterError("gear_efficiency", self.gear_efficiency, "must be in (0, 1]")
+        if self.supply_voltage_V is not None:
+            _positive("supply_voltage_V", self.supply_voltage_V)
+        if self.current_limit_A is not None:
+            _positive("current_limit_A", self.current_limit_A)
+
+    @property
+    def voltage_V(self) -> float:
+        """Supply voltage in use [V]."""
+        return (
+            self.supply_voltage_V
+            if self.supply_voltage_V is not None
+            else self.motor.nominal_voltage_V
+        )
+
+    @property
+    def current_A(self) -> float:
+        """Current limit in use [A]."""
+        if self.current_limit_A is not None:
+            return self.current_limit_A
+        return self.motor.stall_torque_Nm / self.motor.torque_constant_Nm_per_A
+
+    @property
+    def reflected_inertia_kg_m2(self) -> float:
+        """Rotor inertia seen at the joint, N² J_rotor [kg·m²]."""
+        return self.gear_ratio**2 * self.motor.rotor_inertia_kg_m2
+
+    @property
+    def stall_torque_Nm(self) -> float:
+        """Joint torque at zero speed [N·m] (voltage and current limits applied)."""
+        lo, hi = self.torque_limits(0.0)
+        return float(hi)
+
+    @property
+    def no_load_speed_rad_per_s(self) -> float:
+        """Joint speed at which the available torque vanishes [rad/s]."""
+        m = self.motor
+        return m.no_load_speed_rad_per_s * self.voltage_V / m.nominal_voltage_V / self.gear_ratio
+
+    def torque_limits(self, joint_speed_rad_per_s: float | np.ndarray) -> tuple:
+        """Lowest and highest joint torque available at a joint speed [N·m]."""
+        m = self.motor
+        kt = m.torque_constant_Nm_per_A
+        r = m.terminal_resistance_ohm
+        w = self.gear_ratio * np.asarray(joint_speed_rad_per_s, dtype=float)
+        v = self.voltage_V
+        hi = kt * (v - kt * w) / r
+        lo = kt * (-v - kt * w) / r
+        cap = kt * self.current_A
+        hi = np.minimum(hi, cap)
+        lo = np.maximum(lo, -cap)
+        k = self.gear_efficiency * self.gear_ratio
+        return k * lo, k * hi
+
+
+@dataclass(frozen=True)
+class ActuatorSet:
+    """Actuators of the leg's joints; a joint mapped to ``None`` has no motor (passive).
+
+    Attributes:
+        joints: Joint name → :class:`Actuator` or ``None``, for ankle, knee and hip.
+    """
+
+    joints: Mapping[str, Actuator | None] = field(
+        default_factory=lambda: {"ankle": Actuator(), "knee": Actuator(), "hip": Actuator()}
+    )
+
+    def __post_init__(self) -> None:
+        names = tuple(self.joints)
+        if set(names) != {"ankle", "knee", "hip"}:
+            raise ParameterError("actuators", names, "must name exactly ankle, knee and hip")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Joint names in model order."""
+        return ("ankle", "knee", "hip")
+
+    @property
+    def actuated_mask(self) -> np.ndarray:
+        """Boolean mask over (ankle, knee, hip): True where a motor is fitted."""
+        return np.array([self.joints[n] is not None for n in self.names])
+
+    def armature(self) -> dict[str, float]:
+        """Reflected rotor inertia per joint name [kg·m²]."""
+        return {n: a.reflected_inertia_kg_m2 for n, a in self.joints.items() if a is not None}
+
+    def torque_limits(self, joint_speeds_rad_per_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds (lo, hi) on (ankle, knee, hip) torques at the given speeds; 0 where no motor."""
+        lo = np.zeros(3)
+        hi = np.zeros(3)
+        for i, n in enumerate(self.names):
+            act = self.joints[n]
+            if act is not None:
+                lo[i], hi[i] = act.torque_limits(float(joint_speeds_rad_per_s[i]))
+        return lo, hi
+
+    def saturate(
+        self, tau: np.ndarray, joint_speeds_rad_per_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clip commanded torques to the available range; returns (torque, saturated mask)."""
+        lo, hi = self.torque_limits(joint_speeds_rad_per_s)
+        out = np.clip(tau, lo, hi)
+        return out, np.abs(out - tau) > 1e-9
+
+    def with_joint(self, name: str, actuator: Actuator | None) -> ActuatorSet:
+        """Copy with one joint's actuator replaced."""
+        joints = dict(self.joints)
+        if name not in joints:
+            raise ParameterError("joint", name, "must be ankle, knee or hip")
+        joints[name] = actuator
+        return ActuatorSet(joints)
+
+
+def _limited(base: Actuator, torque_limit_Nm: float, field: str) -> Actuator:
+    _positive(field, torque_limit_Nm)
+    kt = base.motor.torque_constant_Nm_per_A
+    return replace(
+        base, current_limit_A=torque_limit_Nm / (base.gear_efficiency * base.gear_ratio * kt)
+    )
+
+
+def default_actuators(
+    torque_limit_Nm: float | None = None,
+    supply_voltage_V: float | None = None,
+    current_limit_A: float | None = None,
+    gear_efficiency: float = 1.0,
+    ankle_torque_limit_Nm: float | None = None,
+    ankle_motor: bool = True,
+) -> ActuatorSet:
+    """The chapter's actuators (RE 40 + 1:8 gear at every joint), optionally modified.
+
+    Args:
+        torque_limit_Nm: Cap every joint torque [N·m] by an amplifier current limit
+            (i_max = τ / (η N k_t)); must be > 0.
+        supply_voltage_V: Supply voltage [V].
+        current_limit_A: Amplifier current limit [A] (ignored when ``torque_limit_Nm`` is set).
+        gear_efficiency: η in (0, 1].
+        ankle_torque_limit_Nm: Cap the ankle torque only [N·m] (a weaker ankle motor).
+        ankle_motor: False: no ankle motor at all (a passive ankle).
+    """
+    base = Actuator(
+        gear_efficiency=gear_efficiency,
+        supply_voltage_V=supply_voltage_V,
+        current_limit_A=current_limit_A,
+    )
+    if torque_limit_Nm is not None:
+        base = _limited(base, torque_limit_Nm, "torque_limit_Nm")
+    ankle: Actuator | None = base
+    if not ankle_motor:
+        ankle = None
+    elif ankle_torque_limit_Nm is not None:
+        ankle = _limited(base, ankle_torque_limit_Nm, "ankle_torque_limit_Nm")
+    return ActuatorSet({"ankle": ankle, "knee": base, "hip": base})

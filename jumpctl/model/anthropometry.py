@@ -1,0 +1,181 @@
+"""Segment inertial parameters of a subject from stature, body mass and sex (for §2 of the chapter).
+
+Sources:
+
+* **Mass fractions, centre-of-mass positions and sagittal radii of gyration**: Zatsiorsky &
+  Seluyanov's data as adjusted to joint centres by de Leva (1996), "Adjustments to
+  Zatsiorsky-Seluyanov's segment inertia parameters", J. Biomech. 29:1223–1230, Table 4 (the
+  same values as the public dataset BMClab/BMC ``data/BSP{male,female}_ZdeLeva.txt``). Segment
+  endpoints: head VERT–CERV, trunk CERV–MIDH, upper arm SJC–EJC, forearm EJC–WJC, hand WJC–MET3,
+  thigh HJC–KJC, shank KJC–AJC, foot HEEL–TTIP; positions are fractions of the segment length
+  from the first endpoint.
+* **Segment lengths as fractions of stature H**: Drillis & Contini (1966) as given in Winter
+  (2009), *Biomechanics and Motor Control of Human Movement*, 4th ed., Fig. 4.1: foot length
+  0.152 H, ankle height 0.039 H, knee height 0.285 H, hip height 0.530 H, shoulder height
+  0.818 H, upper arm 0.186 H, forearm 0.146 H, hand 0.108 H.
+
+The chapter's four-segment model joins both legs into one (masses and inertias doubled) and
+lumps trunk, head and both arms into one rigid body. Here the arms hang along the trunk from
+the shoulders (the subjects jumped with their hands on the hips; the arms' exact pose changes
+that body's inertia by a few per cent). This module computes numbers only; the geometry of the
+foot (ankle and toe positions) and the URDF belong to the human model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from jumpctl.exceptions import ParameterError
+
+__all__ = [
+    "DE_LEVA",
+    "STATURE_FRACTIONS",
+    "BodySegment",
+    "segment_parameters",
+    "four_segment_model",
+]
+
+#: de Leva (1996) Table 4: (mass fraction, COM from the first endpoint, sagittal radius of
+#: gyration about the COM), both as fractions of the segment length.
+DE_LEVA: dict[str, dict[str, tuple[float, float, float]]] = {
+    "male": {
+        "head": (0.0694, 0.5002, 0.303),
+        "trunk": (0.4346, 0.5138, 0.328),
+        "upper_arm": (0.0271, 0.5772, 0.285),
+        "forearm": (0.0162, 0.4574, 0.276),
+        "hand": (0.0061, 0.7900, 0.628),
+        "thigh": (0.1416, 0.4095, 0.329),
+        "shank": (0.0433, 0.4395, 0.251),
+        "foot": (0.0137, 0.4415, 0.257),
+    },
+    "female": {
+        "head": (0.0668, 0.4841, 0.271),
+        "trunk": (0.4257, 0.4964, 0.307),
+        "upper_arm": (0.0255, 0.5754, 0.278),
+        "forearm": (0.0138, 0.4559, 0.261),
+        "hand": (0.0056, 0.7474, 0.531),
+        "thigh": (0.1478, 0.3612, 0.369),
+        "shank": (0.0481, 0.4352, 0.267),
+        "foot": (0.0129, 0.4014, 0.299),
+    },
+}
+
+#: Winter (2009) Fig. 4.1 (Drillis & Contini 1966): heights and lengths as fractions of stature.
+STATURE_FRACTIONS = {
+    "foot_length": 0.152,
+    "ankle_height": 0.039,
+    "knee_height": 0.285,
+    "hip_height": 0.530,
+    "shoulder_height": 0.818,
+    "upper_arm": 0.186,
+    "forearm": 0.146,
+    "hand": 0.108,
+}
+
+
+@dataclass(frozen=True)
+class BodySegment:
+    """Inertial parameters of one segment in the sagittal plane.
+
+    Attributes:
+        name: Segment name.
+        mass_kg: Mass [kg].
+        length_m: Length between its endpoints [m].
+        com_from_proximal_m: COM distance from the first (proximal) endpoint [m].
+        inertia_com_kg_m2: Moment of inertia about the transverse axis through the COM [kg·m²].
+    """
+
+    name: str
+    mass_kg: float
+    length_m: float
+    com_from_proximal_m: float
+    inertia_com_kg_m2: float
+
+
+def _check(stature_m: float, mass_kg: float, sex: str) -> None:
+    if not (
+        isinstance(stature_m, (int, float)) and math.isfinite(stature_m) and 1.0 <= stature_m <= 2.5
+    ):
+        raise ParameterError("height_m", stature_m, "must be a stature between 1.0 and 2.5 m")
+    if not (isinstance(mass_kg, (int, float)) and math.isfinite(mass_kg) and 20 <= mass_kg <= 250):
+        raise ParameterError("mass_kg", mass_kg, "must be a body mass between 20 and 250 kg")
+    if sex not in DE_LEVA:
+        raise ParameterError("sex", sex, f"must be one of {sorted(DE_LEVA)}")
+
+
+def segment_lengths(stature_m: float) -> dict[str, float]:
+    """Segment lengths [m] of de Leva's segments from stature (Winter Fig. 4.1)."""
+    f = STATURE_FRACTIONS
+    h = stature_m
+    return {
+        "foot": f["foot_length"] * h,
+        "shank": (f["knee_height"] - f["ankle_height"]) * h,
+        "thigh": (f["hip_height"] - f["knee_height"]) * h,
+        "trunk": (f["shoulder_height"] - f["hip_height"]) * h,
+        "head": (1.0 - f["shoulder_height"]) * h,
+        "upper_arm": f["upper_arm"] * h,
+        "forearm": f["forearm"] * h,
+        "hand": f["hand"] * h,
+    }
+
+
+def segment_parameters(
+    stature_m: float, mass_kg: float, sex: str = "male"
+) -> dict[str, BodySegment]:
+    """The eight segments of de Leva (one side for the limbs) scaled to a subject.
+
+    Raises:
+        ParameterError: implausible stature or mass, or unknown sex.
+    """
+    _check(stature_m, mass_kg, sex)
+    lengths = segment_lengths(stature_m)
+    out = {}
+    for name, (mf, cf, rf) in DE_LEVA[sex].items():
+        L = lengths[name]
+        m = mf * mass_kg
+        out[name] = BodySegment(name, m, L, cf * L, m * (rf * L) ** 2)
+    return out
+
+
+def four_segment_model(
+    stature_m: float, mass_kg: float, sex: str = "male"
+) -> dict[str, BodySegment]:
+    """The chapter's foot, shank, thigh (both legs joined) and trunk+head+arms body.
+
+    For the lumped body the proximal endpoint is the hip, the length runs to the vertex, and the
+    arms hang along the trunk from the shoulder. Its inertia about its COM follows from the
+    parallel-axis theorem.
+    """
+    seg = segment_parameters(stature_m, mass_kg, sex)
+    legs = {}
+    for name in ("foot", "shank", "thigh"):
+        s = seg[name]
+        legs[name] = BodySegment(
+            name, 2 * s.mass_kg, s.length_m, s.com_from_proximal_m, 2 * s.inertia_com_kg_m2
+        )
+    trunk_len = seg["trunk"].length_m
+    # positions along the body axis measured up from the hip [m]
+    parts = [
+        (
+            seg["trunk"].mass_kg,
+            trunk_len - seg["trunk"].com_from_proximal_m,
+            seg["trunk"].inertia_com_kg_m2,
+        ),  # de Leva's trunk runs CERV (top) -> MIDH
+        (
+            seg["head"].mass_kg,
+            trunk_len + seg["head"].length_m - seg["head"].com_from_proximal_m,
+            seg["head"].inertia_com_kg_m2,
+        ),  # head runs VERT (top) -> CERV
+    ]
+    shoulder = trunk_len
+    top = shoulder
+    for name in ("upper_arm", "forearm", "hand"):  # hanging down from the shoulder
+        s = seg[name]
+        parts.append((2 * s.mass_kg, top - s.com_from_proximal_m, 2 * s.inertia_com_kg_m2))
+        top -= s.length_m
+    m = sum(p[0] for p in parts)
+    c = sum(p[0] * p[1] for p in parts) / m
+    inertia = sum(p[2] + p[0] * (p[1] - c) ** 2 for p in parts)
+    hat = BodySegment("trunk_head_arms", m, trunk_len + seg["head"].length_m, c, inertia)
+    return {**legs, "trunk_head_arms": hat}

@@ -1,0 +1,158 @@
+"""The biarticular link: a tension-only spring–damper between insertions B (heel) and C (thigh).
+
+Eq. (1) of the chapter gives the link force from the stretch of BC relative to its length at the
+activation instant. We use its scalar form along the line BC (the chapter writes it with vectors):
+
+    T = k (L − L0) + b L̇,    T ← max(T, 0),    T = 0 if L ≤ L0 or the link is disabled,
+
+with L = |BC|, L0 = |BC| at activation, k the series stiffness [N/m] and b the damping [N·s/m].
+The link is a wire: it cannot push, and a slack wire carries no damping force either. It engages
+at its :class:`Activation` instant (a time, or a knee angle).
+The force acts on B towards C and on C towards B; its generalised force in any contact model is
+
+    Q = J_Bᵀ f_B + J_Cᵀ f_C = −T (∂L/∂q)ᵀ,
+
+which at the ankle and knee equals eqs. (2)–(3) (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from jumpctl.exceptions import ParameterError
+
+__all__ = ["Activation", "LinkParams", "LinkState", "link_state", "series_stiffness"]
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """Mechanical parameters of the link.
+
+    Attributes:
+        stiffness_N_per_m: Series stiffness k > 0 [N/m] (spring, or muscle and tendon in series).
+        damping_N_s_per_m: Damping b ≥ 0 [N·s/m].
+    """
+
+    stiffness_N_per_m: float = 10000.0
+    damping_N_s_per_m: float = 20.0
+
+    def __post_init__(self) -> None:
+        k, b = self.stiffness_N_per_m, self.damping_N_s_per_m
+        if not (isinstance(k, (int, float)) and math.isfinite(k) and k > 0):
+            raise ParameterError("stiffness_N_per_m", k, "must be a finite number > 0")
+        if not (isinstance(b, (int, float)) and math.isfinite(b) and b >= 0):
+            raise ParameterError("damping_N_s_per_m", b, "must be a finite number >= 0")
+
+
+def series_stiffness(*stiffnesses_N_per_m: float) -> float:
+    """Stiffness of springs in series (e.g. gastrocnemius k_GA and Achilles tendon k_AT) [N/m]."""
+    for i, k in enumerate(stiffnesses_N_per_m):
+        if not (math.isfinite(k) and k > 0):
+            raise ParameterError(f"stiffness[{i}]", k, "must be a finite number > 0")
+    return 1.0 / sum(1.0 / k for k in stiffnesses_N_per_m)
+
+
+@dataclass(frozen=True)
+class LinkState:
+    """Geometry and force of the link at one state.
+
+    Attributes:
+        length_m: L = |BC| [m].
+        rate_m_per_s: L̇ [m/s].
+        tension_N: T ≥ 0 [N].
+        length_jacobian: ∂L/∂q (row, size nv).
+        generalized_force: Q = −T ∂L/∂q (size nv) [N·m or N].
+        b_world: Position of B in the world (3-D) [m].
+        c_world: Position of C in the world (3-D) [m].
+    """
+
+    length_m: float
+    rate_m_per_s: float
+    tension_N: float
+    length_jacobian: np.ndarray
+    generalized_force: np.ndarray
+    b_world: np.ndarray
+    c_world: np.ndarray
+
+
+def link_state(
+    model: pin.Model,
+    data: pin.Data,
+    frame_b: int,
+    frame_c: int,
+    q: np.ndarray,
+    v: np.ndarray,
+    params: LinkParams | None,
+    rest_length_m: float | None,
+) -> LinkState:
+    """Evaluate the link at (q, v).
+
+    Args:
+        model: Any of the leg's contact models.
+        data: Its data (kinematics are overwritten).
+        frame_b: Frame id of insertion B.
+        frame_c: Frame id of insertion C.
+        q: Configuration.
+        v: Velocity.
+        params: Link parameters, or None for a disabled link (zero force).
+        rest_length_m: L0 [m], or None before activation (zero force).
+    """
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    b = data.oMf[frame_b].translation.copy()
+    c = data.oMf[frame_c].translation.copy()
+    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    d = c - b
+    length = float(np.linalg.norm(d))
+    u = d / length
+    dL = u @ (Jc - Jb)
+    rate = float(dL @ v)
+    tension = 0.0
+    if params is not None and rest_length_m is not None and length > rest_length_m:
+        tension = max(
+            0.0,
+            params.stiffness_N_per_m * (length - rest_length_m) + params.damping_N_s_per_m * rate,
+        )
+    return LinkState(length, rate, tension, dL, -tension * dL, b, c)
+
+
+@dataclass(frozen=True)
+class Activation:
+    """When the link is enabled: at a time, or when the knee extends through an angle.
+
+    Attributes:
+        time_s: Activation time from the start of push-off [s].
+        knee_angle_rad: Knee flexion at which the link engages [rad].
+    """
+
+    time_s: float | None = None
+    knee_angle_rad: float | None = math.radians(60.0)
+
+    @classmethod
+    def at_time(cls, time_s: float) -> Activation:
+        """Activation at a time from the start [s]."""
+        return cls(time_s=time_s, knee_angle_rad=None)
+
+    @classmethod
+    def at_knee_angle(cls, knee_angle_rad: float) -> Activation:
+        """Activation when the (extending) knee reaches this flexion [rad]."""
+        return cls(time_s=None, knee_angle_rad=knee_angle_rad)
+
+    def __post_init__(self) -> None:
+        if (self.time_s is None) == (self.knee_angle_rad is None):
+            raise ParameterError(
+                "activation",
+                (self.time_s, self.knee_angle_rad),
+                "give exactly one of time or knee angle",
+            )
+        if self.time_s is not None and not (math.isfinite(self.time_s) and self.time_s >= 0):
+            raise ParameterError("activation_time_s", self.time_s, "must be a finite number >= 0")
+        if self.knee_angle_rad is not None and not (
+            math.isfinite(self.knee_angle_rad) and self.knee_angle_rad >= 0
+        ):
+            raise ParameterError("activation_knee_angle_rad", self.knee_angle_rad, "must be >= 0")

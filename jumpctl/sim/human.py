@@ -1,0 +1,655 @@
+"""Simulation of the human countermovement jump of §2 (Fig. 3): the biorobotic model.
+
+The subject-scaled model (:mod:`jumpctl.model.human`) is driven by the COG controller of
+eqs. (5)–(14) (:mod:`jumpctl.control.cog`) along a desired COG height above the ankle y_TA^d(t); the
+biarticular link (gastrocnemius in series with the Achilles tendon) engages at the activation
+instant with its rest length set to |BC| then (eq. 1) and stays engaged until take-off. The
+passive joint springs act throughout. Muscle torques are not bounded (the chapter's model has
+no muscle dynamics; the torques of eq. 14 are what the muscles must supply).
+
+Phases: on the toes with the foot held at its angle until activation (the chapter's virtual
+toe joint, eq. 8); afterwards the foot turns freely about the toe (a heel strike puts it flat
+on the ground, where it stays until the ground would have to pull the heel down); take-off
+when the vertical ground force reaches zero. The jump height is the ballistic rise of the COG
+above its height in the start posture, ``z_to + ż_to²/2g − z_start``, which is what the force
+plate measures (eq. 15). The flight is simulated until the apex for the viewer, with the joints
+held at their take-off angles by a PD law.
+
+A start in the fully erect posture would make eq. (10) singular (at straight knee and hip the
+COG height does not depend on the knee to first order), so the jump starts slightly flexed
+(``StartPosture``), with the COG above the toe (eq. 5).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import brentq
+
+from jumpctl.control.cog import CogController, CogControllerParams, Trajectory1D
+from jumpctl.exceptions import ParameterError, SimulationError
+from jumpctl.io.atomic import atomic_write_text
+from jumpctl.model.dynamics import com_state, ground_wrench, whole_body_com
+from jumpctl.model.human import (
+    HumanDescription,
+    HumanLink,
+    HumanSubject,
+    build_human_urdf,
+    passive_moments,
+)
+from jumpctl.model.impact import impact_velocity_change
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.link import Activation
+from jumpctl.sim.plant import Plant, rk4_steps
+from jumpctl.sim.robot import _LOG_KEYS, SimulationResult
+
+__all__ = [
+    "SampledTrajectory",
+    "start_com_above_ankle",
+    "CmjProfile",
+    "StartPosture",
+    "HumanJumpConfig",
+    "human_leg",
+    "start_posture",
+    "simulate_human",
+    "HumanPrefix",
+    "human_prefix",
+]
+
+_LEG_CACHE: dict[tuple[HumanSubject, int], LegModel] = {}
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("JUMPCTL_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "jumpctl"
+
+
+def human_leg(subject: HumanSubject) -> LegModel:
+    """The subject's :class:`LegModel` (URDF written once into the cache, models reused).
+
+    One model per thread: Pinocchio's data objects must not be shared between threads.
+    """
+    key = (subject, threading.get_ident())  # Pinocchio data are not shared between threads
+    leg = _LEG_CACHE.get(key)
+    if leg is None:
+        urdf = build_human_urdf(HumanDescription.from_subject(subject))
+        text = urdf.write_xml_string()
+        text = text.decode() if isinstance(text, bytes) else text
+        path = _cache_dir() / "human" / f"{urdf.robot.name}.urdf"
+        if not path.is_file() or path.read_text() != text:
+            atomic_write_text(path, text)
+        leg = LegModel(path)
+        leg.urdf_text = text  # type: ignore[attr-defined]
+        _LEG_CACHE[key] = leg
+    return leg
+
+
+@dataclass(frozen=True)
+class StartPosture:
+    """Quiet stance the jump starts from (foot flat, COG above the toe, at rest).
+
+    The chapter's subjects started "on their toes and in the erected position" (§2.2.1): the
+    foot is pitched up about the toe by ``foot_pitch_rad`` and held there until activation.
+
+    Attributes:
+        foot_pitch_rad: Foot angle to the ground q₁ [rad] (heel raised: > 0).
+        knee_angle_rad: Knee flexion [rad].
+        hip_angle_rad: Hip flexion [rad].
+    """
+
+    foot_pitch_rad: float = math.radians(20.0)
+    knee_angle_rad: float = math.radians(15.0)
+    hip_angle_rad: float = math.radians(15.0)
+
+    def __post_init__(self) -> None:
+        for f in ("foot_pitch_rad", "knee_angle_rad", "hip_angle_rad"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ParameterError(f, v, "must be a finite number")
+        if not 0.0 <= self.foot_pitch_rad < math.radians(60.0):
+            raise ParameterError("foot_pitch_rad", self.foot_pitch_rad, "must be in [0, 60) deg")
+
+
+def start_posture(leg: LegModel, spec: StartPosture | None = None) -> np.ndarray:
+    """Joint angles (ankle, knee, hip) [rad] with the COG above the toe (eq. 5).
+
+    Raises:
+        ParameterError: no ankle angle within its limits puts the COG above the toe.
+    """
+    spec = spec or StartPosture()
+    lo, hi = leg.lower_limits_rad[0], leg.upper_limits_rad[0]
+
+    def x_com(ankle: float) -> float:
+        q = np.array([spec.foot_pitch_rad, ankle, spec.knee_angle_rad, spec.hip_angle_rad])
+        return float(whole_body_com(leg, Contact.TOE_PIVOT, q, np.zeros(4))[0][0])
+
+    if x_com(lo) * x_com(hi) > 0:
+        raise ParameterError(
+            "start posture",
+            (spec.knee_angle_rad, spec.hip_angle_rad),
+            "cannot put the COG above the toe",
+        )
+    return np.array([brentq(x_com, lo, hi, xtol=1e-12), spec.knee_angle_rad, spec.hip_angle_rad])
+
+
+@dataclass(frozen=True)
+class CmjProfile:
+    """The desired COG height above the ankle of a countermovement jump (a virtual subject).
+
+    From the start height y₀ the COG descends by ``depth_m`` in ``descent_s`` (minimum jerk, at
+    rest at the bottom), then rises to y₀ − ``final_offset_m`` in ``ascent_s`` along
+    ``2τ³ − τ⁴`` (τ = t/T), which starts at rest and ends at its top speed 2·Δ/T with zero
+    acceleration; from then on y_TA^d holds, so the controller decelerates the body and the
+    feet leave the ground. The offset keeps the push-off away from the configuration where the
+    COG height stops depending on the knee (eq. 10 becomes singular there).
+
+    Attributes:
+        depth_m: Countermovement depth below y₀ [m].
+        descent_s: Duration of the descent [s].
+        ascent_s: Duration of the push-off [s].
+        final_offset_m: End of the push-off below y₀ [m].
+    """
+
+    depth_m: float = 0.30
+    descent_s: float = 0.55
+    ascent_s: float = 0.30
+    final_offset_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        for f in ("depth_m", "descent_s", "ascent_s"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f, v, "must be a finite number > 0")
+        if not (0 <= self.final_offset_m < self.depth_m):
+            raise ParameterError("final_offset_m", self.final_offset_m, "must be in [0, depth_m)")
+
+    @property
+    def duration_s(self) -> float:
+        """Descent plus push-off [s]."""
+        return self.descent_s + self.ascent_s
+
+    def trajectory(self, y0_m: float) -> Trajectory1D:
+        """``f(t) -> (y, ẏ, ÿ)`` starting at height ``y0_m`` [m]."""
+        d, T1, T2 = self.depth_m, self.descent_s, self.ascent_s
+        rise = d - self.final_offset_m
+
+        def f(t: float) -> tuple[float, float, float]:
+            if t <= 0:
+                return y0_m, 0.0, 0.0
+            if t < T1:
+                s = t / T1
+                p = 10 * s**3 - 15 * s**4 + 6 * s**5
+                dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T1
+                ddp = (60 * s - 180 * s**2 + 120 * s**3) / T1**2
+                return y0_m - d * p, -d * dp, -d * ddp
+            if t < T1 + T2:
+                s = (t - T1) / T2
+                p = 2 * s**3 - s**4
+                dp = (6 * s**2 - 4 * s**3) / T2
+                ddp = (12 * s - 12 * s**2) / T2**2
+                return y0_m - d + rise * p, rise * dp, rise * ddp
+            return y0_m - d + rise, 0.0, 0.0
+
+        return f
+
+
+@dataclass(frozen=True, eq=False)
+class SampledTrajectory:
+    """A sampled y_TA^d(t) (e.g. measured), linearly interpolated; held after its end.
+
+    Attributes:
+        t_s: Sample times from the start of the simulation [s] (ascending, from 0).
+        y_m: y_TA^d [m].
+        v_mps: ẏ_TA^d [m/s].
+        a_mps2: ÿ_TA^d [m/s²].
+        key: Identity used for caching (e.g. a hash of the source file).
+    """
+
+    t_s: np.ndarray
+    y_m: np.ndarray
+    v_mps: np.ndarray
+    a_mps2: np.ndarray
+    key: str = ""
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        """(y, ẏ, ÿ) at time t [s]."""
+        if t >= self.t_s[-1]:
+            return float(self.y_m[-1]), 0.0, 0.0
+        return (
+            float(np.interp(t, self.t_s, self.y_m)),
+            float(np.interp(t, self.t_s, self.v_mps)),
+            float(np.interp(t, self.t_s, self.a_mps2)),
+        )
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, SampledTrajectory) and other.key == self.key
+
+
+@dataclass(frozen=True)
+class HumanJumpConfig:
+    """One simulated human jump.
+
+    Attributes:
+        subject: Stature, mass, sex.
+        link: Gastrocnemius–Achilles link, or None (no link).
+        activation: Activation instant: a time [s], or a knee flexion the knee extends back
+            through after the countermovement has taken it deeper.
+        profile: Desired COG motion of a virtual subject (ignored if ``y_ta_ref`` is given).
+        y_ta_ref: A desired COG height above the ankle, ``f(t) -> (y, ẏ, ÿ)`` (e.g. measured).
+        start: Start posture.
+        controller: Gains and the knee–hip ratio n.
+        passive_joints: Whether the passive joint springs act.
+        control_rate_Hz: Control rate [Hz].
+        substeps: RK4 steps per control period.
+        max_time_s: Time limit [s].
+        simulate_flight: Continue after take-off until the apex (for viewing).
+    """
+
+    subject: HumanSubject = field(default_factory=HumanSubject)
+    link: HumanLink | None = field(default_factory=HumanLink)
+    activation: Activation = field(
+        default_factory=lambda: Activation(time_s=0.7, knee_angle_rad=None)
+    )
+    profile: CmjProfile = field(default_factory=CmjProfile)
+    y_ta_ref: Trajectory1D | None = None
+    start: StartPosture = field(default_factory=StartPosture)
+    controller: CogControllerParams = field(default_factory=CogControllerParams)
+    passive_joints: bool = True
+    control_rate_Hz: float = 1000.0
+    substeps: int = 4
+    max_time_s: float = 3.0
+    simulate_flight: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.control_rate_Hz) and self.control_rate_Hz >= 200):
+            raise ParameterError("control_rate_Hz", self.control_rate_Hz, "must be >= 200")
+        if not (isinstance(self.substeps, int) and self.substeps >= 1):
+            raise ParameterError("substeps", self.substeps, "must be an integer >= 1")
+        if not (math.isfinite(self.max_time_s) and self.max_time_s > 0):
+            raise ParameterError("max_time_s", self.max_time_s, "must be > 0")
+
+
+class _HumanPlant(Plant):
+    """The robot's plant (link included) plus the passive joint springs as known forces.
+
+    The control force here spans every DOF (the virtual toe torque before activation).
+    """
+
+    def __init__(self, leg: LegModel, cfg: HumanJumpConfig) -> None:
+        super().__init__(leg, cfg.link.link_params() if cfg.link is not None else None)
+        self.passive = cfg.passive_joints
+
+    def known_force(self, contact: Contact, q, v) -> tuple[np.ndarray, object, np.ndarray]:
+        nb = self.leg.n_base(contact)
+        ls = self.link_state(contact, q, v)
+        pas = passive_moments(q[nb:]) if self.passive else np.zeros(3)
+        Q = ls.generalized_force.copy()
+        Q[nb:] += pas
+        return Q, ls, pas
+
+    def acceleration(self, contact: Contact, q, v, tau) -> np.ndarray:
+        """q̈ for the generalised control force ``tau`` (size nv: root torque + muscles)."""
+        Q, _, _ = self.known_force(contact, q, v)
+        Q += tau
+        return pin.aba(self.leg.models[contact], self.leg.datas[contact], q, v, Q).copy()
+
+    def rk4(self, contact: Contact, q, v, tau, h: float, n: int):
+        """Integrate RK4 steps (n of size h) with a constant generalised control force."""
+        return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau), q, v, h, n)
+
+
+_KEYS = _LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")
+
+
+@dataclass
+class HumanPrefix:
+    """The part of a run before any activation, shared by every activation instant.
+
+    ``states[k]`` is the toe-pivot state (q, v) at tick k, ``log`` the log, ``toe_torques[k]``
+    the virtual toe torque |Q₁| at tick k.
+    """
+
+    ticks: int
+    states: list[tuple[np.ndarray, np.ndarray]]
+    log: dict[str, list]
+    toe_torques: list[float]
+
+
+def start_com_above_ankle(leg: LegModel, q_toe: np.ndarray) -> float:
+    """y_TA of a toe-pivot configuration (pitch, ankle, knee, hip) [m]."""
+    com = whole_body_com(leg, Contact.TOE_PIVOT, q_toe, np.zeros(4))[0]
+    m, d = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
+    pin.framesForwardKinematics(m, d, q_toe)
+    return float(com[2]) - float(d.oMf[leg.frames[Contact.TOE_PIVOT].ankle].translation[2])
+
+
+def _reference(leg: LegModel, cfg: HumanJumpConfig, q_toe: np.ndarray) -> Trajectory1D:
+    if cfg.y_ta_ref is not None:
+        return cfg.y_ta_ref
+    return cfg.profile.trajectory(start_com_above_ankle(leg, q_toe))
+
+
+def human_prefix(cfg: HumanJumpConfig, leg: LegModel | None = None) -> HumanPrefix:
+    """Simulate with the link never activated, up to take-off, and keep every tick's state.
+
+    A sweep over activation instants starts each case from this prefix
+    (:func:`simulate_human` with ``prefix=``): before its activation a run is identical to it.
+    """
+    leg = leg or human_leg(cfg.subject)
+    cfg_no = replace(cfg, link=None, simulate_flight=False)
+    log, ev, states = _run(leg, cfg_no, keep_states=True)
+    return HumanPrefix(len(states), states, log, ev["toe_torques"])
+
+
+def simulate_human(
+    cfg: HumanJumpConfig | None = None,
+    leg: LegModel | None = None,
+    prefix: HumanPrefix | None = None,
+) -> SimulationResult:
+    """Simulate one human jump (start posture → countermovement → push-off → apex).
+
+    Args:
+        cfg: Run parameters (default: the chapter's mean subject with the default link).
+        leg: The subject's model (built from ``cfg.subject`` if omitted).
+        prefix: A shared no-activation prefix of the same configuration (speeds up sweeps).
+
+    Raises:
+        ParameterError: bad configuration, or the link would engage after take-off.
+        SimulationError: the state became non-finite or the COG left the model's reach.
+    """
+    cfg = cfg or HumanJumpConfig()
+    leg = leg or human_leg(cfg.subject)
+    log, ev, _ = _run(leg, cfg, keep_states=False, prefix=prefix)
+    return SimulationResult({k: np.asarray(v) for k, v in log.items()}, _summary(leg, cfg, log, ev))
+
+
+def _run(
+    leg: LegModel,
+    cfg: HumanJumpConfig,
+    keep_states: bool,
+    prefix: HumanPrefix | None = None,
+):
+    try:
+        return _run_unguarded(leg, cfg, keep_states, prefix)
+    except (ArithmeticError, np.linalg.LinAlgError) as exc:
+        # a run that diverged (e.g. an exploding passive spring): a simulation failure
+        raise SimulationError(f"the simulation diverged ({exc})") from exc
+
+
+def _run_unguarded(
+    leg: LegModel,
+    cfg: HumanJumpConfig,
+    keep_states: bool,
+    prefix: HumanPrefix | None,
+):
+    plant = _HumanPlant(leg, cfg)
+    q0 = start_posture(leg, cfg.start)
+    pitch0 = cfg.start.foot_pitch_rad
+    ref = _reference(leg, cfg, np.concatenate([[pitch0], q0]))
+    ctrl = CogController(leg, ref, cfg.controller, q0, pitch0)
+    dt = 1.0 / cfg.control_rate_Hz
+    h = dt / cfg.substeps
+    act = cfg.activation
+    contact = Contact.TOE_PIVOT
+    q, v = np.concatenate([[pitch0], q0]), np.zeros(4)
+    toe = np.zeros(2)
+    log: dict[str, list] = {k: [] for k in _KEYS}
+    ev: dict = {
+        "activation_time_s": None,
+        "activation_knee_angle_rad": None,
+        "heel_off_time_s": None,
+        "takeoff": None,
+        "apex_time_s": None,
+        "heel_strikes": 0,
+        "max_toe_torque_Nm": 0.0,
+        "q_start": q0,
+    }
+    states: list = []
+    toe_torques: list[float] = []
+    k0 = 0
+    if prefix is not None and cfg.link is not None:
+        # start at the last prefix tick before activation (identical up to there)
+        k_act = _activation_tick(prefix, act, dt)
+        if k_act is not None and k_act > 0:
+            k0 = k_act
+            q, v = (x.copy() for x in prefix.states[k0])
+            for key in _KEYS:
+                log[key] = list(prefix.log[key][:k0])
+            ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
+    n_ticks = int(round(cfg.max_time_s / dt))
+    hold = hold_inertia = np.zeros(3)
+    knee_max = -math.inf
+    if k0 > 0:
+        knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
+    for k in range(k0, n_ticks + 1):
+        t = k * dt
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise SimulationError("state is not finite (NaN or inf)", t)
+        flying = contact == Contact.FLIGHT
+        if keep_states and not flying:
+            states.append((q.copy(), v.copy()))
+        for _ in range(4):
+            nb = leg.n_base(contact)
+            if (
+                cfg.link is not None
+                and plant.rest_length_m is None
+                and ev["takeoff"] is None
+                and contact != Contact.FLIGHT
+            ):
+                qk, vk = q[nb + 1], v[nb + 1]
+                knee_max = max(knee_max, qk)
+                due = (act.time_s is not None and t >= act.time_s - 1e-12) or (
+                    act.knee_angle_rad is not None
+                    and _extending_through(knee_max, qk, vk, act.knee_angle_rad)
+                )
+                if due:
+                    plant.rest_length_m = plant.link_state(contact, q, v).length_m
+                    ev["activation_time_s"] = t
+                    ev["activation_knee_angle_rad"] = float(qk)
+            activated = plant.rest_length_m is not None
+            Q, ls, pas = plant.known_force(contact, q, v)
+            if contact == Contact.FLIGHT:
+                # muscles hold the take-off posture: PD with a 20 rad/s bandwidth per joint
+                tau_j = hold_inertia * (400.0 * (hold - q[3:]) - 40.0 * v[3:])
+                tau = np.concatenate([np.zeros(3), tau_j])
+                out = None
+                w = None
+            else:
+                out = ctrl.step(contact, q, v, Q, t, activated)
+                tau_j = out.tau_Nm
+                tau = np.concatenate([[out.toe_torque_Nm] if nb else [], tau_j])
+                a = pin.aba(leg.models[contact], leg.datas[contact], q, v, tau + Q).copy()
+                w = ground_wrench(leg, contact, q, v, a, toe, Q)
+                if not activated:
+                    ev["max_toe_torque_Nm"] = max(ev["max_toe_torque_Nm"], abs(out.toe_torque_Nm))
+                    toe_torques.append(abs(out.toe_torque_Nm))
+                if contact == Contact.FLAT_FOOT and w.moment_toe_Nm < 0.0:
+                    q, v = np.concatenate([[0.0], q]), np.concatenate([[0.0], v])
+                    contact = Contact.TOE_PIVOT
+                    if ev["heel_off_time_s"] is None:
+                        ev["heel_off_time_s"] = t
+                    continue
+                if w.force_N[1] <= 0.0:
+                    if keep_states:
+                        states.pop()
+                    q, v = leg.to_air(contact, q, v, toe)
+                    contact = Contact.FLIGHT
+                    com, vcom, _, _ = com_state(leg.models[contact], leg.datas[contact], q, v)
+                    ev["takeoff"] = {"t": t, "com": com[[0, 2]].copy(), "vcom": vcom[[0, 2]].copy()}
+                    plant.rest_length_m = None
+                    hold = q[3:].copy()
+                    Hf = pin.crba(leg.models[contact], leg.datas[contact], q)
+                    hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
+                    if not cfg.simulate_flight:
+                        break
+                    continue
+                if activated and contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
+                    H = pin.crba(leg.models[contact], leg.datas[contact], q)
+                    H = np.triu(H) + np.triu(H, 1).T
+                    S = np.eye(4)[:1]
+                    v = v + impact_velocity_change(H, S, -S @ v)
+                    q, v = q[1:].copy(), v[1:].copy()
+                    contact = Contact.FLAT_FOOT
+                    ev["heel_strikes"] += 1
+                    continue
+            break
+        if ev["takeoff"] is not None and not cfg.simulate_flight:
+            break
+        q6, v6 = leg.to_air(contact, q, v, toe)
+        if out is not None:  # in stance the controller has just evaluated the COM here
+            com, vcom = out.com_m, out.vcom_mps
+        else:
+            air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+            com, vcom, _, _ = com_state(air, d, q6, v6)
+        if contact == Contact.FLIGHT and vcom[2] <= 0.0:
+            ev["apex_time_s"] = t
+            _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, None, out)
+            break
+        _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, w, out)
+        if k == n_ticks:
+            break
+        q, v = plant.rk4(contact, q, v, tau, h, cfg.substeps)
+    ev["toe_torques"] = toe_torques
+    return log, ev, states
+
+
+def _activation_tick(prefix: HumanPrefix, act: Activation, dt: float) -> int | None:
+    """First prefix tick at which a run with this activation would activate."""
+    if act.time_s is not None:
+        k = int(math.ceil(act.time_s / dt - 1e-9))
+        return k if k < prefix.ticks else None
+    knee_max = -math.inf
+    for k, (q, v) in enumerate(prefix.states):
+        knee_max = max(knee_max, q[2])
+        if _extending_through(knee_max, q[2], v[2], act.knee_angle_rad):
+            return k
+    return None
+
+
+def _extending_through(knee_max: float, knee: float, knee_rate: float, angle: float) -> bool:
+    """The knee, after flexing beyond ``angle``, extends back through it [rad]."""
+    return knee_max > angle and knee_rate < 0 and knee <= angle
+
+
+def _log(log, t, q6, v6, tau, contact, ls, pas, com, vcom, w, out) -> None:
+    log["t"].append(t)
+    log["q"].append(q6.copy())
+    log["v"].append(v6.copy())
+    log["tau"].append(np.asarray(tau, float).copy())
+    log["tau_cmd"].append(np.asarray(tau, float).copy())
+    log["saturated"].append(np.zeros(3, bool))
+    log["phase"].append(int(contact))
+    log["mode"].append(2 if contact == Contact.FLIGHT else 0)
+    log["link_force_N"].append(ls.tension_N)
+    log["link_length_m"].append(ls.length_m)
+    log["link_generalized_force_Nm"].append(ls.generalized_force[-3:].copy())
+    log["passive_moment_Nm"].append(np.asarray(pas, float).copy())
+    log["com_position"].append(com[[0, 2]].copy())
+    log["com_velocity"].append(vcom[[0, 2]].copy())
+    log["grf"].append(w.force_N.copy() if w is not None else np.zeros(2))
+    log["cop_x_m"].append(w.cop_x_m if w is not None else float("nan"))
+    if out is not None:
+        log["com_height_ref_m"].append(out.y_ta_ref_m + out.ankle_height_m)
+        log["y_ta_m"].append(out.y_ta_m)
+        log["y_ta_ref_m"].append(out.y_ta_ref_m)
+    else:
+        log["com_height_ref_m"].append(float("nan"))
+        log["y_ta_m"].append(float("nan"))
+        log["y_ta_ref_m"].append(float("nan"))
+
+
+def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
+    t = np.asarray(log["t"])
+    v = np.asarray(log["v"])
+    tau = np.asarray(log["tau"])
+    com = np.asarray(log["com_position"])
+    phase = np.asarray(log["phase"])
+    g = leg.gravity_mps2
+    to = ev["takeoff"]
+    if cfg.link is not None and ev["activation_time_s"] is None:
+        act = cfg.activation
+        name, value = (
+            ("activation_time_s", act.time_s)
+            if act.time_s is not None
+            else ("activation_knee_angle_rad", act.knee_angle_rad)
+        )
+        when = f"take-off at {to['t']:.4f} s" if to else "the end of the run"
+        raise ParameterError(name, value, f"the link would engage after {when}")
+    z0 = float(com[0, 1])
+    if to is not None:
+        z_to, vz = float(to["com"][1]), float(to["vcom"][1])
+        flight_h = vz**2 / (2 * g) if vz > 0 else 0.0
+        apex = z_to + flight_h
+    else:
+        z_to = vz = flight_h = apex = None
+    stance = phase != Contact.FLIGHT
+    names = ("ankle", "knee", "hip")
+    power = tau * v[:, 3:]
+    dts = np.diff(t, append=t[-1])
+    lq = np.asarray(log["link_generalized_force_Nm"])
+    link_power = lq * v[:, 3:]
+    ka = ev["activation_knee_angle_rad"]
+    s = {
+        "model": "human",
+        "subject": {
+            "height_m": cfg.subject.height_m,
+            "mass_kg": cfg.subject.mass_kg,
+            "sex": cfg.subject.sex,
+        },
+        "urdf": leg.urdf_path.name,
+        "link_enabled": cfg.link is not None,
+        "stiffness_N_per_m": cfg.link.series_stiffness_N_per_m if cfg.link else None,
+        "k_ga_N_per_m": cfg.link.k_ga_N_per_m if cfg.link else None,
+        "k_at_N_per_m": cfg.link.k_at_N_per_m if cfg.link else None,
+        "damping_N_s_per_m": cfg.link.damping_N_s_per_m if cfg.link else None,
+        "activation_time_s": ev["activation_time_s"],
+        "activation_knee_angle_deg": math.degrees(ka) if ka is not None else None,
+        "heel_off_time_s": ev["heel_off_time_s"],
+        "takeoff_time_s": to["t"] if to else None,
+        "took_off": to is not None,
+        "start_com_height_m": z0,
+        "jump_height_m": (apex - z0) if to else None,
+        "flight_height_m": flight_h,
+        "com_rise_from_start_m": (apex - z0) if to else None,
+        "takeoff_com_height_m": z_to,
+        "takeoff_com_velocity_mps": to["vcom"].tolist() if to else None,
+        "max_abs_torque_Nm": {
+            n: float(np.abs(tau[stance, i]).max()) if stance.any() else 0.0
+            for i, n in enumerate(names)
+        },
+        "positive_work_J": {
+            n: float(np.sum(np.clip(power[:, i], 0, None) * dts)) for i, n in enumerate(names)
+        },
+        "link_work_J": {
+            "knee": float(np.sum(link_power[:, 1] * dts)),
+            "ankle": float(np.sum(link_power[:, 0] * dts)),
+        },
+        "max_link_force_N": float(np.max(log["link_force_N"])) if len(t) else 0.0,
+        "max_toe_torque_before_activation_Nm": ev["max_toe_torque_Nm"],
+        # eq. (5) is held before activation; afterwards the COG's horizontal drift is reported
+        "max_abs_cog_x_after_activation_m": (
+            float(np.abs(com[(t >= ev["activation_time_s"]) & stance, 0]).max())
+            if ev["activation_time_s"] is not None
+            and np.any((t >= ev["activation_time_s"]) & stance)
+            else None
+        ),
+        "max_abs_y_ta_error_m": float(
+            np.nanmax(np.abs(np.asarray(log["y_ta_m"]) - np.asarray(log["y_ta_ref_m"]))[stance])
+        )
+        if stance.any()
+        else None,
+        "heel_strikes": ev["heel_strikes"],
+        "mass_kg": leg.mass_kg,
+        "gravity_mps2": g,
+        "knee_hip_ratio": cfg.controller.knee_hip_ratio,
+    }
+    return s

@@ -1,0 +1,631 @@
+"""Activation-timing × tendon-stiffness studies of the human jump (§2.2.7, Fig. 4).
+
+For each subject and each Achilles-tendon stiffness k_AT of a log grid, the jump is simulated at
+every activation instant of a grid; the optimal instant for that stiffness is the grid maximum
+refined by a parabola through it and its neighbours, and the optimal stiffness is found the
+same way (in log k) over the stiffnesses' best heights. With a cohort of virtual subjects the
+Fig. 4 analysis follows: the height at each subject's own stiffness and at its optimum, and the
+ratio of optimal to own stiffness.
+
+Execution: each case is one :func:`~jumpctl.sim.human.simulate_human` run started from a
+shared no-activation prefix (identical for every case of a subject). Cases are submitted to a
+``concurrent.futures``-style executor — a ``ProcessPoolExecutor`` over all cores by default,
+any object with ``submit`` returning ``concurrent.futures.Future`` otherwise (a Dask
+``Client.get_executor()``, a Ray or MPI pool executor) — and every finished case is appended to
+``cases.csv`` at once (one flushed and fsynced line each). A sweep that stops half-way resumes
+from that file without recomputing finished cases; a line cut off by a crash is dropped and
+recomputed.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import io
+import json
+import math
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from jumpctl.exceptions import JumpctlError, ParameterError, ResultFileError
+from jumpctl.io.atomic import atomic_write_text
+from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject
+from jumpctl.model.link import Activation
+from jumpctl.sim.human import (
+    CmjProfile,
+    HumanJumpConfig,
+    SampledTrajectory,
+    human_leg,
+    human_prefix,
+    simulate_human,
+)
+
+__all__ = [
+    "SweepSpec",
+    "Case",
+    "cases_for",
+    "run_cases",
+    "run_case",
+    "optimise_grid",
+    "cohort",
+    "own_stiffness_N_per_m",
+    "CASE_COLUMNS",
+    "study",
+    "load_cases",
+]
+
+CASE_COLUMNS = (
+    "case_id",
+    "subject",
+    "height_m",
+    "mass_kg",
+    "sex",
+    "k_at_N_per_m",
+    "k_ga_N_per_m",
+    "stiffness_N_per_m",
+    "activation_time_s",
+    "activation_knee_angle_deg",
+    "jump_height_m",
+    "takeoff_time_s",
+    "heel_strikes",
+    "status",
+)
+
+#: Hof (1998): series-elastic stiffness of the triceps surae, 250–400 N·m/rad at 100 N·m.
+HOF_ROTATIONAL_STIFFNESS_NM_PER_RAD = (250.0, 400.0)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One simulated jump of a sweep (picklable; runs in any worker process)."""
+
+    case_id: str
+    subject_index: int
+    subject: HumanSubject
+    k_at_N_per_m: float
+    k_ga_N_per_m: float
+    damping_N_s_per_m: float
+    activation_time_s: float
+    profile: CmjProfile
+    reference: SampledTrajectory | None = None
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The grid of one sweep.
+
+    Attributes:
+        stiffness_N_per_m: k_AT values (both legs) [N/m], ascending.
+        activation_times_s: Activation instants [s], ascending.
+        k_ga_N_per_m: Gastrocnemius stiffness (both legs) [N/m].
+        damping_N_s_per_m: Gastrocnemius damping (both legs) [N·s/m].
+        profile: Desired COG motion of the virtual subjects (depth scaled with stature).
+    """
+
+    stiffness_N_per_m: tuple[float, ...] = tuple(np.geomspace(1e5, 1e7, 9).tolist())
+    activation_times_s: tuple[float, ...] = tuple(np.linspace(0.55, 0.84, 13).tolist())
+    k_ga_N_per_m: float = HumanLink().k_ga_N_per_m
+    damping_N_s_per_m: float = HumanLink().damping_N_s_per_m
+    profile: CmjProfile = field(default_factory=CmjProfile)
+
+    def __post_init__(self) -> None:
+        for name, grid in (
+            ("stiffness_N_per_m", self.stiffness_N_per_m),
+            ("activation_times_s", self.activation_times_s),
+        ):
+            g = np.asarray(grid, float)
+            if g.size < 3:
+                raise ParameterError(name, list(grid), "needs at least 3 values")
+            if not np.all(np.isfinite(g)) or np.any(np.diff(g) <= 0):
+                raise ParameterError(name, list(grid), "must be finite and strictly ascending")
+        if min(self.stiffness_N_per_m) <= 0:
+            raise ParameterError("stiffness_N_per_m", min(self.stiffness_N_per_m), "must be > 0")
+        if min(self.activation_times_s) < 0:
+            raise ParameterError("activation_times_s", min(self.activation_times_s), "must be >= 0")
+        HumanLink(self.k_ga_N_per_m, 1.0, self.damping_N_s_per_m)  # validates
+
+    def to_json(self) -> dict:
+        """A JSON-able record (stored beside the results, checked on resume)."""
+        d = asdict(self)
+        d["profile"] = asdict(self.profile)
+        return d
+
+
+def _profile_for(subject: HumanSubject, base: CmjProfile) -> CmjProfile:
+    """The countermovement of a virtual subject: depth scaled with stature."""
+    s = subject.height_m / HumanSubject().height_m
+    return replace(base, depth_m=base.depth_m * s, final_offset_m=base.final_offset_m * s)
+
+
+def cases_for(
+    subjects: Sequence[HumanSubject],
+    spec: SweepSpec,
+    own_k_at_N_per_m: Sequence[float | None] | None = None,
+    references: Sequence[SampledTrajectory | None] | None = None,
+) -> list[Case]:
+    """Every (subject, stiffness, activation) case of the grid.
+
+    A subject's own stiffness, if given, adds a row of cases (``-kown-`` in the case id); a
+    subject's reference (a measured y_TA^d) replaces the virtual countermovement.
+    """
+    out = []
+    own = list(own_k_at_N_per_m) if own_k_at_N_per_m is not None else [None] * len(subjects)
+    refs = list(references) if references is not None else [None] * len(subjects)
+    for i, subj in enumerate(subjects):
+        prof = _profile_for(subj, spec.profile)
+        ks = [(f"{ik:02d}", k) for ik, k in enumerate(spec.stiffness_N_per_m)]
+        if own[i] is not None:
+            ks.append(("own", own[i]))
+        for ik, k in ks:
+            for it, ta in enumerate(spec.activation_times_s):
+                out.append(
+                    Case(
+                        f"s{i:03d}-k{ik}-t{it:02d}",
+                        i,
+                        subj,
+                        float(k),
+                        spec.k_ga_N_per_m,
+                        spec.damping_N_s_per_m,
+                        float(ta),
+                        prof,
+                        refs[i],
+                    )
+                )
+    return out
+
+
+_PREFIX_CACHE: dict = {}  # keyed by thread as well (a thread-pool executor shares it)
+
+
+def run_case(case: Case) -> dict:
+    """Simulate one case; returns its CSV row (a failed run has status ``failed: ...``)."""
+    key = (case.subject, case.profile, case.reference, threading.get_ident())
+    base = HumanJumpConfig(
+        subject=case.subject,
+        profile=case.profile,
+        y_ta_ref=case.reference,
+        simulate_flight=False,
+    )
+    leg = human_leg(case.subject)
+    link = HumanLink(case.k_ga_N_per_m, case.k_at_N_per_m, case.damping_N_s_per_m)
+    cfg = replace(
+        base, link=link, activation=Activation(time_s=case.activation_time_s, knee_angle_rad=None)
+    )
+    row = {
+        "case_id": case.case_id,
+        "subject": case.subject_index,
+        "height_m": case.subject.height_m,
+        "mass_kg": case.subject.mass_kg,
+        "sex": case.subject.sex,
+        "k_at_N_per_m": case.k_at_N_per_m,
+        "k_ga_N_per_m": case.k_ga_N_per_m,
+        "stiffness_N_per_m": link.series_stiffness_N_per_m,
+        "activation_time_s": case.activation_time_s,
+        "activation_knee_angle_deg": float("nan"),
+        "jump_height_m": float("nan"),
+        "takeoff_time_s": float("nan"),
+        "heel_strikes": 0,
+        "status": "ok",
+    }
+    try:
+        if key not in _PREFIX_CACHE:
+            for old in [k for k in _PREFIX_CACHE if k[-1] == key[-1]]:
+                del _PREFIX_CACHE[old]  # one subject at a time per worker is enough
+            _PREFIX_CACHE[key] = human_prefix(base, leg)
+        s = simulate_human(cfg, leg, prefix=_PREFIX_CACHE[key]).summary
+    except JumpctlError as exc:
+        row["status"] = f"failed: {exc}".replace("\n", " ")[:200]
+        return row
+    row.update(
+        activation_knee_angle_deg=s["activation_knee_angle_deg"],
+        jump_height_m=s["jump_height_m"] if s["jump_height_m"] is not None else float("nan"),
+        takeoff_time_s=s["takeoff_time_s"] if s["takeoff_time_s"] is not None else float("nan"),
+        heel_strikes=s["heel_strikes"],
+    )
+    return row
+
+
+# ------------------------------------------------------------------ results file
+def _format_row(row: dict) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([row[c] for c in CASE_COLUMNS])
+    return buf.getvalue()
+
+
+def _parse_row(r: dict) -> dict:
+    out = dict(r)
+    for c in CASE_COLUMNS:
+        if c in ("case_id", "sex", "status"):
+            continue
+        out[c] = int(r[c]) if c in ("subject", "heel_strikes") else float(r[c])
+    return out
+
+
+def load_cases(path: str | Path) -> list[dict]:
+    """Read ``cases.csv``; a last line cut off mid-write is ignored.
+
+    Raises:
+        ResultFileError: wrong header or an unreadable line.
+    """
+    path = Path(path)
+    text = path.read_text()
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]  # drop the partial line
+    reader = csv.DictReader(io.StringIO(text))
+    if reader.fieldnames is None or tuple(reader.fieldnames) != CASE_COLUMNS:
+        raise ResultFileError(f"header is {reader.fieldnames}, expected {CASE_COLUMNS}", str(path))
+    rows = []
+    for i, r in enumerate(reader, start=2):
+        try:
+            rows.append(_parse_row(r))
+        except (TypeError, ValueError) as exc:
+            raise ResultFileError(f"line {i} is not a valid case ({exc})", str(path)) from exc
+    return rows
+
+
+class _Progress:
+    def __init__(self, total: int, done: int, enabled: bool, stream=None) -> None:
+        self.total, self.done, self.enabled = total, done, enabled
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self.started = done
+
+    def update(self) -> None:
+        self.done += 1
+        if not self.enabled:
+            return
+        n = 30
+        filled = int(n * self.done / max(self.total, 1))
+        el = time.perf_counter() - self.t0
+        rate = (self.done - self.started) / el if el > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
+        self.stream.write(
+            f"\r[{'#' * filled}{'.' * (n - filled)}] {self.done}/{self.total} cases "
+            f"{rate:5.1f}/s  eta {eta:5.0f} s"
+        )
+        if self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def run_cases(
+    cases: Sequence[Case],
+    out_dir: str | Path,
+    executor: cf.Executor | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    runner: Callable[[Case], dict] = run_case,
+) -> list[dict]:
+    """Run the cases not yet in ``out_dir/cases.csv`` and append each result as it finishes.
+
+    Args:
+        cases: The grid.
+        out_dir: Result directory (created).
+        executor: Any ``concurrent.futures``-style executor; None: a process pool of
+            ``workers`` processes (default: all cores), or in-process if ``workers == 1``.
+        workers: Worker processes of the default pool.
+        progress: Draw a progress bar on stderr.
+        runner: The function that runs one case (a module-level function, for pickling).
+
+    Returns:
+        The rows of all cases, in the order of ``cases``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "cases.csv"
+    wanted = {c.case_id for c in cases}
+    done: dict[str, dict] = {}
+    if path.is_file() and path.stat().st_size > 0:
+        for r in load_cases(path):
+            if r["case_id"] in wanted:
+                done[r["case_id"]] = r
+        # rewrite without a partial last line, atomically
+        atomic_write_text(path, "".join([_header()] + [_format_row(r) for r in done.values()]))
+    else:
+        atomic_write_text(path, _header())
+    todo = [c for c in cases if c.case_id not in done]
+    bar = _Progress(len(cases), len(done), progress)
+    if todo:
+        own = None
+        if executor is None:
+            n = workers or os.cpu_count() or 1
+            if n > 1:
+                own = executor = cf.ProcessPoolExecutor(max_workers=n)
+        with open(path, "a") as fh:
+
+            def record(row: dict) -> None:
+                fh.write(_format_row(row))
+                fh.flush()
+                os.fsync(fh.fileno())
+                done[row["case_id"]] = row
+                bar.update()
+
+            try:
+                if executor is None:
+                    for c in todo:
+                        record(runner(c))
+                else:
+                    futures = [executor.submit(runner, c) for c in todo]
+                    for f in cf.as_completed(futures):
+                        record(f.result())
+            finally:
+                if own is not None:
+                    own.shutdown(cancel_futures=True)
+    elif progress:
+        sys.stderr.write(f"all {len(cases)} cases already in {path}\n")
+    return [done[c.case_id] for c in cases]
+
+
+def _header() -> str:
+    return ",".join(CASE_COLUMNS) + "\n"
+
+
+# ------------------------------------------------------------------ analysis
+def _parabolic_peak(x: np.ndarray, y: np.ndarray, i: int) -> tuple[float, float]:
+    """Vertex of the parabola through points i-1, i, i+1 (clipped to that bracket)."""
+    if i <= 0 or i >= len(x) - 1:
+        return float(x[i]), float(y[i])
+    x0, x1, x2 = x[i - 1 : i + 2]
+    y0, y1, y2 = y[i - 1 : i + 2]
+    den = (x0 - x1) * (x0 - x2) * (x1 - x2)
+    a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
+    b = (x2**2 * (y0 - y1) + x1**2 * (y2 - y0) + x0**2 * (y1 - y2)) / den
+    if a >= 0:
+        return float(x1), float(y1)
+    xv = float(np.clip(-b / (2 * a), x0, x2))
+    c = y1 - a * x1**2 - b * x1
+    return xv, float(a * xv**2 + b * xv + c)
+
+
+def optimise_grid(rows: Iterable[dict]) -> dict:
+    """Optimal activation per stiffness and the optimal stiffness, for one subject's rows.
+
+    Returns:
+        ``per_stiffness`` (list of dicts: k, best activation time / knee angle / height,
+        whether the best instant is interior), ``optimal_stiffness_N_per_m``,
+        ``optimal_jump_height_m``, ``optimal_activation_time_s``, ``optimal_knee_angle_deg``,
+        ``stiffness_optimum_interior``.
+    """
+    by_k: dict[float, list[dict]] = {}
+    for r in rows:
+        by_k.setdefault(float(r["k_at_N_per_m"]), []).append(r)
+    per = []
+    for k in sorted(by_k):
+        rs = sorted(by_k[k], key=lambda r: r["activation_time_s"])
+        t = np.array([r["activation_time_s"] for r in rs])
+        h = np.array([r["jump_height_m"] for r in rs], float)
+        knee = np.array([r["activation_knee_angle_deg"] for r in rs], float)
+        if not np.any(np.isfinite(h)):
+            per.append({"k_at_N_per_m": k, "best_jump_height_m": float("nan")})
+            continue
+        hh = np.where(np.isfinite(h), h, -np.inf)
+        i = int(np.argmax(hh))
+        ok = np.isfinite(h[max(i - 1, 0) : i + 2]).all()
+        tb, hb = _parabolic_peak(t, hh, i) if ok else (float(t[i]), float(h[i]))
+        good = np.isfinite(knee)
+        kb = float(np.interp(tb, t[good], knee[good])) if good.any() else float("nan")
+        per.append(
+            {
+                "k_at_N_per_m": k,
+                "stiffness_N_per_m": rs[0]["stiffness_N_per_m"],
+                "best_activation_time_s": tb,
+                "best_knee_angle_deg": kb,
+                "best_jump_height_m": hb,
+                "activation_optimum_interior": 0 < i < len(t) - 1,
+                "heights_m": h.tolist(),
+                "activation_times_s": t.tolist(),
+                "knee_angles_deg": knee.tolist(),
+            }
+        )
+    ks = np.array([p["k_at_N_per_m"] for p in per])
+    hs = np.array([p["best_jump_height_m"] for p in per], float)
+    if not np.any(np.isfinite(hs)):
+        raise ParameterError("sweep", "all cases", "no case took off")
+    hh = np.where(np.isfinite(hs), hs, -np.inf)
+    j = int(np.argmax(hh))
+    lk, hb = _parabolic_peak(np.log(ks), hh, j)
+    kopt = float(math.exp(lk))
+    best = per[j]
+    return {
+        "per_stiffness": per,
+        "optimal_stiffness_N_per_m": kopt,
+        "optimal_jump_height_m": hb,
+        "optimal_activation_time_s": best["best_activation_time_s"],
+        "optimal_knee_angle_deg": best["best_knee_angle_deg"],
+        "stiffness_optimum_interior": 0 < j < len(ks) - 1,
+    }
+
+
+def own_stiffness_N_per_m(subject: HumanSubject, rotational_Nm_per_rad: float) -> float:
+    """k_AT (both legs) of a per-leg rotational triceps-surae stiffness [N·m/rad] (Hof 1998)."""
+    r = HumanDescription.from_subject(subject).achilles_moment_arm_m
+    return 2.0 * rotational_Nm_per_rad / r**2
+
+
+def cohort(n: int, seed: int = 0) -> list[tuple[HumanSubject, float]]:
+    """Virtual subjects from the chapter's spread and their own tendon stiffness.
+
+    Stature ~ N(180.3, 6.56) cm and mass ~ N(77.1, 7.24) kg (§2.2.1; independent draws), male;
+    own k_AT from a rotational stiffness drawn uniformly from Hof's (1998) 250–400 N·m/rad.
+
+    Raises:
+        ParameterError: ``n`` < 1.
+    """
+    if not (isinstance(n, int) and n >= 1):
+        raise ParameterError("cohort", n, "must be an integer >= 1")
+    rng = np.random.default_rng(seed)
+    out = []
+    lo, hi = HOF_ROTATIONAL_STIFFNESS_NM_PER_RAD
+    for _ in range(n):
+        h = float(np.clip(rng.normal(1.803, 0.0656), 1.6, 2.0))
+        m = float(np.clip(rng.normal(77.1, 7.24), 55.0, 100.0))
+        subj = HumanSubject(round(h, 4), round(m, 2), "male")
+        out.append((subj, own_stiffness_N_per_m(subj, float(rng.uniform(lo, hi)))))
+    return out
+
+
+def write_json_atomic(path: Path, obj: dict) -> None:
+    """Write JSON through a temporary file."""
+    from jumpctl.io.results import to_jsonable
+
+    atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2) + "\n")
+
+
+def _write_csv(path: Path, rows: list[dict], columns: Sequence[str]) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([r.get(c) for c in columns])
+    atomic_write_text(path, buf.getvalue())
+
+
+OPTIMUM_COLUMNS = (
+    "subject",
+    "k_at_N_per_m",
+    "stiffness_N_per_m",
+    "best_activation_time_s",
+    "best_knee_angle_deg",
+    "best_jump_height_m",
+    "activation_optimum_interior",
+)
+COHORT_COLUMNS = (
+    "subject",
+    "height_m",
+    "mass_kg",
+    "own_k_at_N_per_m",
+    "own_jump_height_m",
+    "own_best_knee_angle_deg",
+    "optimal_k_at_N_per_m",
+    "optimal_jump_height_m",
+    "optimal_activation_time_s",
+    "optimal_knee_angle_deg",
+    "stiffness_ratio_optimal_to_own",
+    "height_gain_at_optimum_m",
+)
+
+
+def study(
+    subjects: Sequence[HumanSubject],
+    spec: SweepSpec,
+    out_dir: str | Path,
+    own_k_at_N_per_m: Sequence[float | None] | None = None,
+    executor: cf.Executor | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    references: Sequence[SampledTrajectory | None] | None = None,
+) -> dict:
+    """Run (or resume) a sweep; write its CSV files and ``summary.json`` into ``out_dir``.
+
+    Files: ``cases.csv`` (every case), ``optimum.csv`` (best activation per stiffness),
+    ``cohort.csv`` (Fig. 4: own and optimal stiffness and heights per subject).
+
+    Raises:
+        ParameterError: ``out_dir`` holds a sweep of another grid.
+    """
+    out = Path(out_dir)
+    meta = {
+        "spec": spec.to_json(),
+        "subjects": [asdict(s) for s in subjects],
+        "own_k_at_N_per_m": list(own_k_at_N_per_m) if own_k_at_N_per_m is not None else None,
+        "references": [r.key if r is not None else None for r in references]
+        if references is not None
+        else None,
+    }
+    meta_path = out / "sweep_spec.json"
+    if meta_path.is_file():
+        try:
+            old = json.loads(meta_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ResultFileError(f"corrupt JSON ({exc})", str(meta_path)) from exc
+        if json.loads(json.dumps(meta)) != old:
+            raise ParameterError(
+                "out", str(out), "holds a sweep of another grid or cohort (use a new directory)"
+            )
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(meta_path, meta)
+    cases = cases_for(subjects, spec, own_k_at_N_per_m, references)
+    t0 = time.perf_counter()
+    rows = run_cases(cases, out, executor=executor, workers=workers, progress=progress)
+    wall = time.perf_counter() - t0
+    opt_rows, cohort_rows, per_subject = [], [], []
+    for i, subj in enumerate(subjects):
+        mine = [r for r in rows if r["subject"] == i]
+        grid = [r for r in mine if "-kown-" not in r["case_id"]]
+        res = optimise_grid(grid)
+        for p in res["per_stiffness"]:
+            opt_rows.append({"subject": i, **p})
+        entry = {
+            "subject": i,
+            "height_m": subj.height_m,
+            "mass_kg": subj.mass_kg,
+            "optimal_k_at_N_per_m": res["optimal_stiffness_N_per_m"],
+            "optimal_jump_height_m": res["optimal_jump_height_m"],
+            "optimal_activation_time_s": res["optimal_activation_time_s"],
+            "optimal_knee_angle_deg": res["optimal_knee_angle_deg"],
+            "stiffness_optimum_interior": res["stiffness_optimum_interior"],
+            "activation_optimum_interior_at_optimal_stiffness": next(
+                p["activation_optimum_interior"]
+                for p in res["per_stiffness"]
+                if p["k_at_N_per_m"]
+                == max(
+                    res["per_stiffness"],
+                    key=lambda q: (
+                        -math.inf
+                        if not math.isfinite(q["best_jump_height_m"])
+                        else q["best_jump_height_m"]
+                    ),
+                )["k_at_N_per_m"]
+            ),
+        }
+        own_rows = [r for r in mine if "-kown-" in r["case_id"]]
+        if own_rows:
+            own = optimise_grid(own_rows)["per_stiffness"][0]
+            k_own = own["k_at_N_per_m"]
+            entry.update(
+                own_k_at_N_per_m=k_own,
+                own_jump_height_m=own["best_jump_height_m"],
+                own_best_knee_angle_deg=own["best_knee_angle_deg"],
+                stiffness_ratio_optimal_to_own=res["optimal_stiffness_N_per_m"] / k_own,
+                height_gain_at_optimum_m=res["optimal_jump_height_m"] - own["best_jump_height_m"],
+            )
+        cohort_rows.append(entry)
+        per_subject.append({**entry, "per_stiffness": res["per_stiffness"]})
+    _write_csv(out / "optimum.csv", opt_rows, OPTIMUM_COLUMNS)
+    _write_csv(out / "cohort.csv", cohort_rows, COHORT_COLUMNS)
+    n_ok = sum(1 for r in rows if r["status"] == "ok")
+    summary = {
+        "kind": "sweep",
+        "model": "human",
+        "n_subjects": len(subjects),
+        "n_cases": len(rows),
+        "n_failed": len(rows) - n_ok,
+        "wall_time_s": wall,
+        "spec": spec.to_json(),
+        "subjects": per_subject,
+        "activation_optimum_interior_all": all(
+            s["activation_optimum_interior_at_optimal_stiffness"] for s in per_subject
+        ),
+        "stiffness_optimum_interior_all": all(s["stiffness_optimum_interior"] for s in per_subject),
+    }
+    ratios = [s["stiffness_ratio_optimal_to_own"] for s in cohort_rows if "own_k_at_N_per_m" in s]
+    if ratios:
+        summary["cohort"] = {
+            "stiffness_ratio_optimal_to_own_mean": float(np.mean(ratios)),
+            "stiffness_ratio_optimal_to_own_sd": float(np.std(ratios, ddof=1))
+            if len(ratios) > 1
+            else 0.0,
+            "own_stiffness_above_optimal_fraction": float(np.mean(np.array(ratios) < 1.0)),
+            "chapter": "measured tendon stiffness above the optimal for every subject; subjects "
+            "activated 6.4 ± 2.22 deg of knee angle before the optimum",
+        }
+    write_json_atomic(out / "summary.json", summary)
+    return summary
