@@ -333,7 +333,7 @@ def _solve(a: argparse.Namespace) -> int:
         raise ParameterError("--nodes", a.nodes, "must be >= 3")
     urdf_path = None
     if human:
-        from jumpctl.model.actuators import _limited
+        from jumpctl.model.actuators import torque_limited
         from jumpctl.model.human import HumanLink, HumanSubject, human_actuators
         from jumpctl.sim.human import human_leg
 
@@ -347,7 +347,9 @@ def _solve(a: argparse.Namespace) -> int:
             cap = a.ankle_torque_limit if name == "ankle" else None
             cap = cap if cap is not None else a.torque_limit
             if cap is not None:
-                acts = acts.with_joint(name, _limited(acts.joints[name], cap, "--torque-limit"))
+                acts = acts.with_joint(
+                    name, torque_limited(acts.joints[name], cap, "--torque-limit")
+                )
         if a.no_ankle_motor:
             acts = acts.with_joint("ankle", None)
         k_lo = 5e4 if a.stiffness_min is None else a.stiffness_min

@@ -30,7 +30,14 @@ import numpy as np
 
 from jumpctl.exceptions import ParameterError
 
-__all__ = ["DCMotor", "Actuator", "ActuatorSet", "MAXON_RE40_48V", "default_actuators"]
+__all__ = [
+    "DCMotor",
+    "Actuator",
+    "ActuatorSet",
+    "MAXON_RE40_48V",
+    "default_actuators",
+    "torque_limited",
+]
 
 RPM = 2.0 * math.pi / 60.0
 
@@ -224,7 +231,14 @@ class ActuatorSet:
         return ActuatorSet(joints)
 
 
-def _limited(base: Actuator, torque_limit_Nm: float, field: str) -> Actuator:
+def torque_limited(
+    base: Actuator, torque_limit_Nm: float, field: str = "torque_limit_Nm"
+) -> Actuator:
+    """``base`` with its output torque capped at ``torque_limit_Nm`` [N·m] by a current limit.
+
+    The amplifier's current limit becomes i_max = τ / (η N k_t); the torque–speed line is
+    unchanged. ``field`` names the parameter in the error of a non-positive limit.
+    """
     _positive(field, torque_limit_Nm)
     kt = base.motor.torque_constant_Nm_per_A
     return replace(
@@ -257,10 +271,10 @@ def default_actuators(
         current_limit_A=current_limit_A,
     )
     if torque_limit_Nm is not None:
-        base = _limited(base, torque_limit_Nm, "torque_limit_Nm")
+        base = torque_limited(base, torque_limit_Nm, "torque_limit_Nm")
     ankle: Actuator | None = base
     if not ankle_motor:
         ankle = None
     elif ankle_torque_limit_Nm is not None:
-        ankle = _limited(base, ankle_torque_limit_Nm, "ankle_torque_limit_Nm")
+        ankle = torque_limited(base, ankle_torque_limit_Nm, "ankle_torque_limit_Nm")
     return ActuatorSet({"ankle": ankle, "knee": base, "hip": base})
