@@ -157,6 +157,17 @@ class Actuator:
         m = self.motor
         return m.no_load_speed_rad_per_s * self.voltage_V / m.nominal_voltage_V / self.gear_ratio
 
+    def torque_speed_line(self) -> tuple[float, float]:
+        """The voltage-limited envelope as a line: τ_max(ω) = c0 − c1 ω, τ_min(ω) = −c0 − c1 ω.
+
+        Returns:
+            (c0 [N·m], c1 [N·m·s/rad]); :meth:`torque_limits` caps both at ±``stall_torque_Nm``.
+        """
+        m = self.motor
+        kt, r = m.torque_constant_Nm_per_A, m.terminal_resistance_ohm
+        gain = self.gear_efficiency * self.gear_ratio
+        return gain * kt * self.voltage_V / r, gain * kt * kt * self.gear_ratio / r
+
     def torque_limits(self, joint_speed_rad_per_s: float | np.ndarray) -> tuple:
         """Lowest and highest joint torque available at a joint speed [N·m]."""
         m = self.motor
