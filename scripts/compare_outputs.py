@@ -199,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.cmd == "record":
         if args.collect_only:
-            numbers = {}
+            old = args.dir / "numbers.json"
+            kept = json.loads(old.read_text()) if old.is_file() else {}
+            numbers = {k: v for k, v in kept.items() if k.endswith(":exit_code")}
             for name, _ in CASES:
                 numbers.update(_collect(args.dir / name, name))
             (args.dir / "numbers.json").write_text(json.dumps(numbers))

@@ -12,106 +12,34 @@ from pathlib import Path
 
 import numpy as np
 
+from jumpctl.cli.common import (
+    add_executor_flags,
+    add_human_link_flags,
+    add_subject_flags,
+    executor_from_flag,
+    finite,
+    positive,
+)
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import write_result
 from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject, write_human_urdf
 from jumpctl.model.link import Activation
 
-__all__ = ["add_parsers", "run"]
+__all__ = ["COMMANDS", "add_parsers", "run"]
 
-_DEFAULT = HumanSubject()
 _LINK = HumanLink()
-
-
-def finite(text: str) -> float:
-    """Parse a finite float (an argparse type)."""
-    try:
-        x = float(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from exc
-    if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
-    return x
-
-
-def _subject_args(p: argparse.ArgumentParser, mass: bool = True) -> None:
-    p.add_argument(
-        "--height-m", type=finite, default=_DEFAULT.height_m, help="stature [m] (default 1.803)"
-    )
-    if mass:
-        p.add_argument(
-            "--mass-kg",
-            type=finite,
-            default=_DEFAULT.mass_kg,
-            help="body mass [kg] (default 77.1)",
-        )
-    p.add_argument("--sex", default="male", choices=["male", "female"], help="de Leva table")
-
-
-def _link_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--k-at",
-        type=finite,
-        default=_LINK.k_at_N_per_m,
-        metavar="N_PER_M",
-        help="Achilles tendon stiffness, both legs [N/m] (default %(default).0f)",
-    )
-    p.add_argument(
-        "--k-ga",
-        type=finite,
-        default=_LINK.k_ga_N_per_m,
-        metavar="N_PER_M",
-        help="gastrocnemius stiffness, both legs [N/m] (default %(default).0f)",
-    )
-    p.add_argument(
-        "--damping",
-        type=finite,
-        default=_LINK.damping_N_s_per_m,
-        metavar="N_S_PER_M",
-        help="gastrocnemius damping, both legs [N s/m] (default %(default).0f)",
-    )
-
-
-def _exec_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all)")
-    p.add_argument(
-        "--executor",
-        metavar="MODULE:FACTORY",
-        help="run the cases on the concurrent.futures executor that FACTORY() returns (e.g. a "
-        "Dask or Ray executor for a cluster)",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _executor(spec: str | None):
-    """The executor named by ``--executor MODULE:FACTORY`` (None: the default pool)."""
-    if spec is None:
-        return None
-    import importlib
-
-    mod, _, fn = spec.partition(":")
-    if not mod or not fn:
-        raise ParameterError("--executor", spec, "must be MODULE:FACTORY")
-    try:
-        factory = getattr(importlib.import_module(mod), fn)
-    except (ImportError, AttributeError) as exc:
-        raise ParameterError("--executor", spec, f"cannot be imported ({exc})") from exc
-    ex = factory()
-    if not hasattr(ex, "submit"):
-        raise ParameterError("--executor", spec, "did not return an executor (no submit())")
-    return ex
 
 
 def add_parsers(sub) -> None:
     """Register the human commands on the ``jumpctl`` sub-parser set."""
     h = sub.add_parser("human-model", help="write a subject-scaled human URDF (de Leva 1996)")
-    _subject_args(h)
+    add_subject_flags(h)
     h.add_argument("--out", type=Path, required=True, help="output directory")
 
     s = sub.add_parser("simulate-human", help="simulate a human countermovement jump (§2)")
-    _subject_args(s)
-    _link_args(s)
+    add_subject_flags(s)
+    add_human_link_flags(s)
     s.add_argument("--no-link", action="store_true", help="no gastrocnemius link")
     g = s.add_mutually_exclusive_group()
     g.add_argument("--activation-time", type=finite, metavar="S", help="activation instant [s]")
@@ -127,8 +55,8 @@ def add_parsers(sub) -> None:
         "synth-session",
         help="render plate, ankle, EMG and free-vibration files of a virtual subject",
     )
-    _subject_args(y)
-    _link_args(y)
+    add_subject_flags(y)
+    add_human_link_flags(y)
     y.set_defaults(k_at=8.0e5)
     y.add_argument("--activation-time", type=finite, default=0.675, help="activation instant [s]")
     y.add_argument("--seed", type=int, default=0, help="noise seed")
@@ -146,7 +74,7 @@ def add_parsers(sub) -> None:
         metavar="KG_M2",
         help="moment of inertia of the free-vibration load about the ankle [kg m^2]",
     )
-    _subject_args(a, mass=False)
+    add_subject_flags(a, mass=False)
     a.add_argument(
         "--emg-lowpass",
         type=finite,
@@ -161,37 +89,60 @@ def add_parsers(sub) -> None:
         metavar="N_PER_M",
         help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
     )
-    _exec_args(a)
+    add_executor_flags(a)
     a.add_argument("--out", type=Path, required=True, help="output directory")
 
     w = sub.add_parser("sweep", help="activation x tendon-stiffness study (Fig. 4)")
-    _subject_args(w)
+    add_subject_flags(w)
     w.add_argument(
         "--cohort", type=int, metavar="N", help="N virtual subjects from the chapter's spread"
     )
-    w.add_argument("--seed", type=int, default=0, help="cohort seed")
-    w.add_argument("--k-min", type=finite, default=1e5, help="lowest k_AT, both legs [N/m]")
-    w.add_argument("--k-max", type=finite, default=1e7, help="highest k_AT [N/m]")
-    w.add_argument("--n-k", type=int, default=9, help="stiffness values (log spaced)")
-    w.add_argument("--t-min", type=finite, default=0.55, help="earliest activation [s]")
-    w.add_argument("--t-max", type=finite, default=0.84, help="latest activation [s]")
-    w.add_argument("--n-t", type=int, default=13, help="activation instants")
+    w.add_argument("--seed", type=int, default=0, help="cohort seed (default %(default)s)")
     w.add_argument(
-        "--k-ga", type=finite, default=_LINK.k_ga_N_per_m, help="gastrocnemius stiffness [N/m]"
+        "--k-min",
+        type=finite,
+        default=1e5,
+        metavar="N_PER_M",
+        help="lowest k_AT, both legs [N/m] (default %(default).0e)",
     )
     w.add_argument(
-        "--damping", type=finite, default=_LINK.damping_N_s_per_m, help="damping [N s/m]"
+        "--k-max",
+        type=finite,
+        default=1e7,
+        metavar="N_PER_M",
+        help="highest k_AT [N/m] (default %(default).0e)",
     )
-    _exec_args(w)
+    w.add_argument(
+        "--n-k",
+        type=int,
+        default=9,
+        metavar="N",
+        help="stiffness values, log spaced (default %(default)s); each subject's own k_AT is "
+        "swept as one more row",
+    )
+    w.add_argument(
+        "--t-min",
+        type=finite,
+        default=0.55,
+        metavar="S",
+        help="earliest activation [s] (default %(default)s)",
+    )
+    w.add_argument(
+        "--t-max",
+        type=finite,
+        default=0.84,
+        metavar="S",
+        help="latest activation [s] (default %(default)s)",
+    )
+    w.add_argument(
+        "--n-t", type=int, default=13, metavar="N", help="activation instants (default %(default)s)"
+    )
+    add_human_link_flags(w, k_at=False)
+    add_executor_flags(w)
     w.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
 
 
 COMMANDS = ("human-model", "simulate-human", "synth-session", "analyze", "sweep")
-
-
-def _positive(name: str, value: float) -> None:
-    if not value > 0:
-        raise ParameterError(name, value, "must be > 0")
 
 
 def run(a: argparse.Namespace) -> int:
@@ -259,7 +210,7 @@ def run(a: argparse.Namespace) -> int:
         from jumpctl.study.lab import analyze_session
 
         HumanSubject(a.height_m, 70.0, a.sex)  # validates the stature first
-        ex = _executor(a.executor)
+        ex = executor_from_flag(a.executor)
         try:
             s = analyze_session(
                 a.plate,
@@ -293,7 +244,7 @@ def run(a: argparse.Namespace) -> int:
         from jumpctl.study.sweep import SweepSpec, cohort, study
 
         for name in ("k_min", "k_max", "k_ga"):
-            _positive(f"--{name.replace('_', '-')}", getattr(a, name))
+            positive(f"--{name.replace('_', '-')}", getattr(a, name))
         if a.k_min >= a.k_max:
             raise ParameterError("--k-min/--k-max", (a.k_min, a.k_max), "min must be < max")
         if a.t_min >= a.t_max:
@@ -316,7 +267,7 @@ def run(a: argparse.Namespace) -> int:
         else:
             subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
             subjects, own = [subj], [_LINK.k_at_N_per_m]
-        ex = _executor(a.executor)
+        ex = executor_from_flag(a.executor)
         try:
             s = study(
                 subjects,
