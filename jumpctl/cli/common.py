@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import math
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.human import HumanLink, HumanSubject
@@ -151,10 +154,15 @@ def add_executor_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def executor_from_flag(spec: str | None):
-    """The executor named by ``--executor MODULE:FACTORY`` (None: the default pool)."""
+@contextlib.contextmanager
+def executor_from_flag(spec: str | None) -> Iterator[Any]:
+    """The executor named by ``--executor MODULE:FACTORY`` (None: the default pool).
+
+    A context manager: the executor is shut down when the command ends, however it ends.
+    """
     if spec is None:
-        return None
+        yield None
+        return
     mod, _, fn = spec.partition(":")
     if not mod or not fn:
         raise ParameterError("--executor", spec, "must be MODULE:FACTORY")
@@ -165,4 +173,8 @@ def executor_from_flag(spec: str | None):
     ex = factory()
     if not hasattr(ex, "submit"):
         raise ParameterError("--executor", spec, "did not return an executor (no submit())")
-    return ex
+    try:
+        yield ex
+    finally:
+        if hasattr(ex, "shutdown"):
+            ex.shutdown()

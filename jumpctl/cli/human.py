@@ -210,8 +210,7 @@ def run(a: argparse.Namespace) -> int:
         from jumpctl.study.lab import analyze_session
 
         HumanSubject(a.height_m, 70.0, a.sex)  # validates the stature first
-        ex = executor_from_flag(a.executor)
-        try:
+        with executor_from_flag(a.executor) as ex:
             s = analyze_session(
                 a.plate,
                 a.ankle,
@@ -227,9 +226,6 @@ def run(a: argparse.Namespace) -> int:
                 workers=a.workers,
                 progress=not a.no_progress,
             )
-        finally:
-            if ex is not None and hasattr(ex, "shutdown"):
-                ex.shutdown()
         parts = (
             f"mass {s['body_mass_kg']:.2f} kg",
             f"measured jump {s['measured_jump_height_m']:.3f} m",
@@ -267,8 +263,7 @@ def run(a: argparse.Namespace) -> int:
         else:
             subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
             subjects, own = [subj], [_LINK.k_at_N_per_m]
-        ex = executor_from_flag(a.executor)
-        try:
+        with executor_from_flag(a.executor) as ex:
             s = study(
                 subjects,
                 spec,
@@ -278,9 +273,6 @@ def run(a: argparse.Namespace) -> int:
                 workers=a.workers,
                 progress=not a.no_progress,
             )
-        finally:
-            if ex is not None and hasattr(ex, "shutdown"):
-                ex.shutdown()
         best = s["subjects"]
         print(
             f"{s['n_cases']} cases ({s['n_failed']} failed) in {s['wall_time_s']:.1f} s; optimal "

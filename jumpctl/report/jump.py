@@ -9,14 +9,14 @@ numbers. Every file is written through a temporary file and a rename.
 
 from __future__ import annotations
 
-import html
 import io
 from pathlib import Path
 
 import numpy as np
 
-from jumpctl.io.atomic import atomic_write_bytes, atomic_write_text
+from jumpctl.io.atomic import atomic_write_bytes
 from jumpctl.io.results import REQUIRED_SUMMARY_KEYS, load_result
+from jumpctl.report.page import write_pages
 
 __all__ = ["write_report", "FIGURES"]
 
@@ -208,20 +208,4 @@ KEYS = REQUIRED_SUMMARY_KEYS + (
 
 def _write_page(d: Path, s: dict) -> list[Path]:
     rows = [(k, _fmt(s[k])) for k in KEYS if k in s]
-    md = ["# Jump report", "", "| quantity | value |", "|---|---|"]
-    md += [f"| `{k}` | {val} |" for k, val in rows]
-    md += [""] + [f"![{f}]({f}.png)" for f in FIGURES] + [""]
-    page = [
-        "<!doctype html><html><head><meta charset='utf-8'><title>Jump report</title>",
-        "<style>body{font-family:sans-serif;max-width:900px;margin:auto}"
-        "td{padding:2px 8px}</style></head><body><h1>Jump report</h1><table>",
-    ]
-    page += [
-        f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(val)}</td></tr>"
-        for k, val in rows
-    ]
-    page += ["</table>"] + [f"<p><img src='{f}.png' alt='{f}' width='800'></p>" for f in FIGURES]
-    page += ["</body></html>"]
-    atomic_write_text(d / "report.md", "\n".join(md))
-    atomic_write_text(d / "report.html", "\n".join(page) + "\n")
-    return [d / "report.md", d / "report.html"]
+    return write_pages(d, "Jump report", rows, FIGURES)

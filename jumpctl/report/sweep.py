@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import html
 import io
 import json
 from pathlib import Path
@@ -20,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from jumpctl.exceptions import ResultFileError
-from jumpctl.io.atomic import atomic_write_bytes, atomic_write_text
+from jumpctl.io.atomic import atomic_write_bytes
+from jumpctl.report.page import write_pages
 from jumpctl.study.sweep import load_cases
 
 __all__ = ["is_sweep_dir", "write_sweep_report"]
@@ -174,7 +174,9 @@ def write_sweep_report(sweep_dir: str | Path) -> list[Path]:
         "activation_optimum_interior_all",
         "stiffness_optimum_interior_all",
     ]
-    rows_tab = [(k, str(s.get(k))) for k in keys]
+    rows_tab = [
+        (k, f"{v:.4g}" if isinstance(v, float) else str(v)) for k in keys for v in [s.get(k)]
+    ]
     for k, v in (s.get("cohort") or {}).items():
         rows_tab.append((f"cohort.{k}", f"{v:.4g}" if isinstance(v, float) else str(v)))
     sub_rows = [
@@ -190,24 +192,4 @@ def write_sweep_report(sweep_dir: str | Path) -> list[Path]:
     ]
     head = ("subject", "optimal k_AT [N/m]", "optimal h [m]", "knee at opt. [deg]", "own k_AT",
             "h at own k [m]")  # fmt: skip
-    md = ["# Sweep report", "", "| quantity | value |", "|---|---|"]
-    md += [f"| `{k}` | {v} |" for k, v in rows_tab]
-    md += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    md += ["| " + " | ".join(r) + " |" for r in sub_rows]
-    md += [""] + [f"![{n}]({n}.png)" for n in names] + [""]
-    page = [
-        "<!doctype html><html><head><meta charset='utf-8'><title>Sweep report</title>",
-        "<style>body{font-family:sans-serif;max-width:900px;margin:auto}"
-        "td,th{padding:2px 8px}</style></head><body><h1>Sweep report</h1><table>",
-    ]
-    page += [
-        f"<tr><td><code>{html.escape(k)}</code></td><td>{html.escape(v)}</td></tr>"
-        for k, v in rows_tab
-    ]
-    page += ["</table><table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
-    page += ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in sub_rows]
-    page += ["</table>"] + [f"<p><img src='{n}.png' alt='{n}' width='800'></p>" for n in names]
-    page += ["</body></html>"]
-    atomic_write_text(d / "report.md", "\n".join(md))
-    atomic_write_text(d / "report.html", "\n".join(page) + "\n")
-    return written + [d / "report.md", d / "report.html"]
+    return written + write_pages(d, "Sweep report", rows_tab, names, (head, sub_rows))
