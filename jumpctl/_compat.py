@@ -68,6 +68,12 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
 
 def install() -> None:
-    """Put the finder on ``sys.meta_path`` (once)."""
+    """Put the finder first on ``sys.meta_path`` (once).
+
+    First, because ``jumpctl.controllers`` resolves to the package ``jumpctl.control``, whose
+    ``__path__`` would otherwise let the path finder load ``jumpctl.controllers.cog`` as a
+    second copy of ``jumpctl.control.cog``. The finder answers only for the names in
+    :data:`MOVED`.
+    """
     if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
-        sys.meta_path.append(_MovedModules())
+        sys.meta_path.insert(0, _MovedModules())
