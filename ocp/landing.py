@@ -3,7 +3,7 @@
 The chapter models the touchdown impact but stops there.
 
 Phases, each with its own free duration and Hermite–Simpson collocation on inverse dynamics
-(as in :mod:`jumpctl.ocp.problem`; no biarticular link — the wire is released at take-off):
+(the jump's pieces of :mod:`jumpctl.ocp.phases`; no biarticular link — the wire is released at take-off):
 
 1. **flight** (6-DOF air model): the leg may reposition its joints before touchdown (angular
    momentum about the COM is conserved by the dynamics); ends when the toe reaches the ground
@@ -40,19 +40,26 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-from jumpctl.ocp.problem import TRANSCRIPTIONS, JumpOcpSettings, PhaseLibrary, actuator_lines
-from jumpctl.ocp.replay import sample_interval
-from jumpctl.ocp.structured import StructuredNlp
 
-from jumpctl.control import TrajectoryTracker
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.actuators import ActuatorSet, default_actuators
 from jumpctl.model.dynamics import ground_wrench
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.posture import SquatSpec, squat_posture
-from jumpctl.sim.landing import LandingConfig, simulate_landing
-from jumpctl.sim.plant import Plant
-from jumpctl.sim.robot import SimulationResult
+from jumpctl.ocp.library import PhaseLibrary, impact_functions
+from jumpctl.ocp.phases import (
+    FixedStart,
+    HeelStrike,
+    NlpBuilder,
+    Phase,
+    ToeTouchdown,
+    add_phase,
+    ipopt_options,
+)
+from jumpctl.ocp.replay import PhaseClock, landing_reference, replay_landing
+from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, torque_speed_rows, trunk_pitch
+from jumpctl.ocp.solution import LandingSolution
+from jumpctl.ocp.transcription import HermiteSimpson
 
 __all__ = [
     "LandingSettings",
@@ -143,93 +150,6 @@ class LandingSettings:
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
 
 
-@dataclass
-class LandingSolution:
-    """Result of one landing solve.
-
-    Attributes:
-        settings: The problem's settings.
-        success: IPOPT reported success.
-        status: IPOPT's return status string.
-        iterations: IPOPT iterations.
-        build_time_s: Time to build the NLP [s].
-        solve_time_s: Time in IPOPT [s].
-        peak_force_N: Largest vertical ground force between the impacts [N] (from the
-            solution's accelerations by Pinocchio's RNEA).
-        rated_peak_N: The peak-force objective: the largest of that force and the impulses
-            over ``impact_duration_s`` [N] (None with the effort objective).
-        effort_N2m2s: Σ |τ|² Δt [N²·m²·s].
-        touchdown_impulse_Ns: Toe impulse (x, z) at touchdown [N·s].
-        heel_impulse_Nms: Generalised impulse on the foot pitch at the heel strike [N·m·s].
-        durations_s: Phase durations [s].
-        t: Node times [s] per phase (list of arrays, N+1 each; boundaries repeated).
-        q6: Air configurations per phase (list of (N+1) × 6).
-        v6: Air velocities per phase (after the impact at a phase's first node).
-        tau: Interval torques per phase (list of N × 3) [N·m].
-        x: Raw decision vector.
-    """
-
-    settings: LandingSettings
-    success: bool
-    status: str
-    iterations: int
-    build_time_s: float
-    solve_time_s: float
-    peak_force_N: float
-    rated_peak_N: float | None
-    effort_N2m2s: float
-    touchdown_impulse_Ns: np.ndarray
-    heel_impulse_Nms: float
-    durations_s: list[float]
-    t: list[np.ndarray]
-    q6: list[np.ndarray]
-    v6: list[np.ndarray]
-    tau: list[np.ndarray]
-    x: np.ndarray
-
-
-def impact_functions(lib: PhaseLibrary):
-    """SX functions of the impacts, the heel height and the effort (see the module docstring).
-
-    Args:
-        lib: The phase library (symbolic models).
-
-    Returns:
-        (touchdown, heel_strike, heel_height, effort): ``touchdown(q6, v⁻, v⁺₄)`` →
-        (momentum gap [4], toe impulse [2]); ``heel_strike(q4, v⁻, v⁺₃)`` → (momentum gap [3],
-        pitch impulse [1]); ``heel_height(q6)``; ``effort(u, dt)`` = dt |u|².
-    """
-    air = lib.sym[Contact.FLIGHT]
-    toe = lib.sym[Contact.TOE_PIVOT]
-    q6, v6, v4 = ca.SX.sym("q6", 6), ca.SX.sym("v6", 6), ca.SX.sym("v4", 4)
-    z6 = ca.SX.zeros(6)
-    # H v = rnea(q, 0, v) - rnea(q, 0, 0): generalised momentum without a mass matrix
-    g6 = air.rnea(q6, z6, z6)
-    dh = (air.rnea(q6, z6, ca.vertcat(0, 0, v4)) - g6) - (air.rnea(q6, z6, v6) - g6)
-    touchdown = ca.Function(
-        "touchdown",
-        [q6, v6, v4],
-        [dh[2:], dh[:2]],
-        ["q6", "v_minus", "v_plus"],
-        ["momentum_gap", "impulse"],
-    )
-    q4, w4, v3 = ca.SX.sym("q4", 4), ca.SX.sym("w4", 4), ca.SX.sym("v3", 3)
-    z4 = ca.SX.zeros(4)
-    g4 = toe.rnea(q4, z4, z4)
-    dh4 = (toe.rnea(q4, z4, ca.vertcat(0, v3)) - g4) - (toe.rnea(q4, z4, w4) - g4)
-    heel = ca.Function(
-        "heel_strike",
-        [q4, w4, v3],
-        [dh4[1:], dh4[:1]],
-        ["q4", "v_minus", "v_plus"],
-        ["momentum_gap", "impulse"],
-    )
-    heel_z = ca.Function("heel_height", [q6], [air.frame_position("heel")(q6)[2]], ["q6"], ["z"])
-    u, dt = ca.SX.sym("u", 3), ca.SX.sym("dt")
-    effort = ca.Function("effort", [u, dt], [dt * ca.sumsqr(u)], ["u", "dt"], ["e"])
-    return touchdown, heel, heel_z, effort
-
-
 class LandingOcp:
     """Builds the landing NLP from a flight state; ``solve()`` runs IPOPT.
 
@@ -253,172 +173,100 @@ class LandingOcp:
             raise ParameterError("start state", "non-finite", "must be finite")
         if self.q0[1] <= 0:
             raise ParameterError("start toe height", float(self.q0[1]), "must be > 0 (in the air)")
-        self.lib = PhaseLibrary(
-            leg,
-            JumpOcpSettings(
-                layout="no_link",
-                actuators=settings.actuators,
-                friction_coefficient=settings.friction_coefficient,
-                urdf_path=settings.urdf_path,
-            ),
-        )
+        self.lib = PhaseLibrary(leg, settings.actuators)
+        self.transcription = HermiteSimpson()
         self._build()
         self.build_time_s = time.perf_counter() - t0
 
+    def programme(self) -> list[tuple[object, Phase]]:
+        """The landing as (transition, phase) pairs: flight, touchdown, toe, heel strike, flat."""
+        s = self.s
+        touchdown, heel, _, _ = impact_functions(self.lib)
+        transitions = (
+            FixedStart(np.concatenate([self.q0, self.v0])),
+            ToeTouchdown(touchdown, s.friction_coefficient),
+            HeelStrike(heel),
+        )
+        return [
+            (tr, Phase(c, s.nodes[p], False, s.duration_bounds_s[p]))
+            for p, (tr, c) in enumerate(zip(transitions, _PHASES, strict=True))
+        ]
+
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
-        s, leg = self.s, self.leg
-        rec = StructuredNlp()
-        touchdown, heel, heel_z, effort = impact_functions(self.lib)
-        lo_q, hi_q = leg.lower_limits_rad, leg.upper_limits_rad
-        mask, tau_cap, vmax, c0, c1 = actuator_lines(s.actuators)
+        s, leg, lib, tr = self.s, self.leg, self.lib, self.transcription
+        nlp = NlpBuilder()
+        _, _, heel_z, effort = impact_functions(lib)
+        lines = actuator_lines(s.actuators)
+        mask, _, _, c0, c1 = lines
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
-        w, lbw, ubw, g, lbg, ubg = [], [], [], [], [], []
-
-        def add_w(sym, lo, hi):
-            start = sum(x.numel() for x in w)
-            w.append(ca.vec(sym))
-            lbw.append(np.ravel(lo))
-            ubw.append(np.ravel(hi))
-            return start
-
-        def add_g(expr, lo, hi):
-            g.append(ca.vec(expr))
-            n = expr.numel()
-            lbg.append(np.broadcast_to(lo, (n,)).astype(float))
-            ubg.append(np.broadcast_to(hi, (n,)).astype(float))
-
         F_peak = ca.MX.sym("F_peak")
-        self.i_peak = add_w(F_peak, 0.0, np.inf)
-        self.slices = []
+        self.i_peak = nlp.add_w(F_peak, 0.0, np.inf)
+        self.phases = []
         effort_total, reg = 0, 0
         prev = None
-        Xs, Us = [], []
-        for p, c in enumerate(_PHASES):
-            N = s.nodes[p]
-            n, nb = leg.models[c].nv, leg.n_base(c)
-            fns = self.lib.phase_functions(c, False)
-            T = ca.MX.sym(f"T{p}")
-            X = ca.MX.sym(f"X{p}", 2 * n, N + 1)
-            U = ca.MX.sym(f"U{p}", 3, N)
-            A = ca.MX.sym(f"A{p}", 3 * n, N)
-            d_lo, d_hi = s.duration_bounds_s[p]
-            sl = {
-                "contact": c,
-                "n": n,
-                "N": N,
-                "T": add_w(T, d_lo, min(d_hi, N * s.max_interval_s)),
-            }
-            if c == Contact.FLIGHT:
-                qlo = np.concatenate([[-np.inf, 0.0, -math.radians(80.0)], lo_q])
-                qhi = np.concatenate([[np.inf, np.inf, math.radians(80.0)], hi_q])
-                vb = [50.0] * 3
-            else:
-                qlo = np.concatenate([[0.0] * nb, lo_q])
-                qhi = np.concatenate([[math.radians(80.0)] * nb, hi_q])
-                vb = [50.0] * nb
-            vlo, vhi = np.concatenate([-np.array(vb), -vmax]), np.concatenate([vb, vmax])
-            sl["X"] = add_w(
-                X,
-                np.tile(np.concatenate([qlo, vlo]), N + 1),
-                np.tile(np.concatenate([qhi, vhi]), N + 1),
-            )
-            sl["U"] = add_w(
-                U,
-                np.tile(np.where(mask, -tau_cap, 0.0), N),
-                np.tile(np.where(mask, tau_cap, 0.0), N),
-            )
-            sl["A"] = add_w(A, np.full(A.numel(), -np.inf), np.full(A.numel(), np.inf))
-            self.slices.append(sl)
-            dt = T / N
+        for p, (transition, phase) in enumerate(self.programme()):
+            ph = add_phase(nlp, leg, tr, p, phase, lines, s.max_interval_s)
+            self.phases.append(ph)
+            c, n, nb, N, X, U, A = ph.contact, ph.n, ph.nb, ph.N, ph.X, ph.U, ph.A
             # start, impacts and continuity
-            if prev is None:
-                add_g(X[:, 0] - np.concatenate([self.q0, self.v0]), 0.0, 0.0)
-            elif c == Contact.TOE_PIVOT:
-                Xf = prev
-                add_g(X[:4, 0] - Xf[2:6, -1], 0.0, 0.0)  # same posture, toe now fixed
-                gap, imp = rec.call(touchdown, 1, Xf[:6, -1], Xf[6:, -1], X[4:, 0])
-                add_g(gap, 0.0, 0.0)
-                add_g(ca.vertcat(imp[1], mu * imp[1] - imp[0], mu * imp[1] + imp[0]), 0.0, np.inf)
-                add_g(F_peak - imp[1] / s.impact_duration_s, 0.0, np.inf)
-            else:  # heel strike: toe pivot -> flat foot
-                Xt = prev
-                add_g(X[:3, 0] - Xt[1:4, -1], 0.0, 0.0)
-                gap, imp = rec.call(heel, 1, Xt[:4, -1], Xt[4:, -1], X[3:, 0])
-                add_g(gap, 0.0, 0.0)
-                add_g(imp, 0.0, np.inf)
+            impulse = transition.add_rows(nlp, prev, ph)
+            if isinstance(transition, ToeTouchdown):
+                nlp.add_g(F_peak - impulse / s.impact_duration_s, 0.0, np.inf)
+            elif isinstance(transition, HeelStrike):
                 # the heel force's impulse is the pitch impulse over the heel's lever arm
-                add_g(F_peak - imp / (span * s.impact_duration_s), 0.0, np.inf)
-            # dynamics
-            eq, _ = rec.call(fns["colloc"], N, X[:, :N], X[:, 1:], A, U, dt, 0.0, 0.0)
-            add_g(eq, 0.0, 0.0)
+                nlp.add_g(F_peak - impulse / (span * s.impact_duration_s), 0.0, np.inf)
+            tr.add_dynamics(nlp, lib, ph, 0.0, 0.0)
             # trunk within its range at every node
-            trunk = ca.DM(leg.trunk_pitch_row[c]).T @ X[:n, :]
-            add_g(trunk, s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1])
+            trunk = trunk_pitch(leg, c, X[:n, :])
+            nlp.add_g(trunk, s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1])
             if c == Contact.FLIGHT:
-                (hz,) = rec.call(heel_z, N + 1, X[:6, :])
-                add_g(hz, 0.0, np.inf)
-                add_g(X[1, N], 0.0, 0.0)  # the toe reaches the ground ...
-                add_g(X[2, N], 0.0, np.inf)  # ... with the heel above it
+                (hz,) = nlp.call(heel_z, N + 1, X[:6, :])
+                nlp.add_g(hz, 0.0, np.inf)
+                nlp.add_g(X[1, N], 0.0, 0.0)  # the toe reaches the ground ...
+                nlp.add_g(X[2, N], 0.0, np.inf)  # ... with the heel above it
             else:
                 # stance: ground wrench at both ends of every interval
-                for Xc, Ac in ((X[:, :N], A[:n, :]), (X[:, 1:], A[2 * n :, :])):
-                    wr, _, _, _, _ = rec.call(fns["node_a"], N, Xc, Ac, 0.0, 0.0)
+                for at in ("start", "end"):
+                    _, (wr, _, _, _, _) = tr.node_values(nlp, lib, ph, at, 0.0, 0.0)
                     fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
-                    rows = [fz, mu * fz - fx, mu * fz + fx, F_peak - fz]
+                    rows = [*contact_rows(fx, fz, mu), F_peak - fz]
                     if c == Contact.FLAT_FOOT:  # COP inside the foot, with a margin
-                        m = s.cop_margin_m
-                        rows += [my - m * fz, (span - m) * fz - my]
-                    add_g(ca.vertcat(*rows), 0.0, np.inf)
+                        rows += cop_rows(my, fz, span, s.cop_margin_m)
+                    nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
             if c == Contact.TOE_PIVOT:
-                add_g(X[0, N], 0.0, 0.0)  # the heel reaches the ground
+                nlp.add_g(X[0, N], 0.0, 0.0)  # the heel reaches the ground
             if c == Contact.FLAT_FOOT:  # at rest, statically
-                add_g(X[n:, N], 0.0, 0.0)
-                add_g(A[2 * n :, N - 1], 0.0, 0.0)
-            # torque-speed line at both ends of every interval
-            for j in np.flatnonzero(mask):
-                for col in (slice(0, N), slice(1, N + 1)):
-                    wj = X[n + nb + j, col]
-                    add_g(U[j, :] - c0[j] + c1[j] * wj, -np.inf, 0.0)
-                    add_g(-U[j, :] - c0[j] - c1[j] * wj, -np.inf, 0.0)
-            (e,) = rec.call(effort, N, U, dt)
+                nlp.add_g(X[n:, N], 0.0, 0.0)
+                nlp.add_g(A[2 * n :, N - 1], 0.0, 0.0)
+            for row in torque_speed_rows(X, U, n, nb, mask, c0, c1):
+                nlp.add_g(row, -np.inf, 0.0)
+            (e,) = nlp.call(effort, N, U, ph.T / N)
             effort_total = effort_total + ca.sum2(e)
             if N > 1:
                 reg = reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
-            if Us:  # across the impacts too: a replay reaches them a little early or late
-                reg = reg + ca.sumsqr(U[:, 0] - Us[-1][:, -1])
-            prev = X
-            Xs.append(X)
-            Us.append(U)
+            if prev is not None:  # across the impacts too: a replay reaches them early or late
+                reg = reg + ca.sumsqr(U[:, 0] - prev.U[:, -1])
+            prev = ph
         if s.objective == "peak_force":
             f = F_peak + s.effort_weight * effort_total + s.torque_rate_weight * reg
         else:
             f = s.effort_weight * effort_total + s.torque_rate_weight * reg
-        wv = ca.vertcat(*w)
-        self.w = wv
-        self.lbw, self.ubw = np.concatenate(lbw), np.concatenate(ubw)
-        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self.nlp, self.derivatives = rec.finalize(wv, f, ca.vertcat(*g))
+        self.w, self.nlp, self.derivatives = nlp.finalize(f)
+        self.lbw, self.ubw, self.lbg, self.ubg = nlp.bounds()
         # reported quantities as plain functions of w
-        Xf, Xt, Xl = Xs
+        touchdown, heel, _, _ = impact_functions(lib)
+        Xf, Xt, Xl = (ph.X for ph in self.phases)
         self._report = ca.Function(
             "report",
-            [wv],
+            [self.w],
             [
                 touchdown(Xf[:6, -1], Xf[6:, -1], Xt[4:, 0])[1],
                 heel(Xt[:4, -1], Xt[4:, -1], Xl[3:, 0])[1],
             ],
         )
-        ipopt = {
-            "print_level": 0,
-            "max_iter": s.max_iter,
-            "tol": 1e-6,
-            "acceptable_tol": 1e-4,
-            "mu_strategy": "adaptive",
-            "sb": "yes",
-        }
-        opts = {"ipopt": ipopt, "print_time": False, **self.derivatives}
+        opts = {"ipopt": ipopt_options(s.max_iter), "print_time": False, **self.derivatives}
         self.solver = ca.nlpsol("landing", "ipopt", self.nlp, opts)
 
     # ------------------------------------------------------------ guess and solve
@@ -441,8 +289,8 @@ class LandingOcp:
         q_td = self.q0[3:]
         durations = [Tf, 0.03, flat_duration_s]
         x[self.i_peak] = 3.0 * leg.mass_kg * g
-        for p, sl in enumerate(self.slices):
-            c, N = sl["contact"], sl["N"]
+        for p, ph in enumerate(self.phases):
+            c, N = ph.contact, ph.N
             T = float(np.clip(durations[p], *s.duration_bounds_s[p]))
             tn = np.linspace(0.0, T, N + 1)
             tm = np.linspace(0.0, T, 2 * N + 1)  # nodes and midpoints
@@ -481,10 +329,7 @@ class LandingOcp:
             U = np.array(
                 [pin.rnea(model, data, *(state(0.5 * (tn[i] + tn[i + 1]))))[nb:] for i in range(N)]
             ).T
-            x[sl["T"]] = T
-            x[sl["X"] : sl["X"] + X.size] = X.T.ravel()
-            x[sl["U"] : sl["U"] + U.size] = U.T.ravel()
-            x[sl["A"] : sl["A"] + A.size] = A.T.ravel()
+            ph.pack(x, T, X, U, A)
         return np.clip(x, self.lbw, self.ubw)
 
     def solve(self, x0: np.ndarray | None = None) -> LandingSolution:
@@ -499,12 +344,9 @@ class LandingOcp:
         ts, q6s, v6s, taus, durs = [], [], [], [], []
         t_start, toe = 0.0, np.zeros(2)
         fz_max, effort = 0.0, 0.0
-        for sl in self.slices:
-            c, n, N = sl["contact"], sl["n"], sl["N"]
-            T = float(xs[sl["T"]])
-            X = xs[sl["X"] : sl["X"] + 2 * n * (N + 1)].reshape(N + 1, 2 * n)
-            U = xs[sl["U"] : sl["U"] + 3 * N].reshape(N, 3)
-            A = xs[sl["A"] : sl["A"] + 3 * n * N].reshape(N, 3 * n)
+        for ph in self.phases:
+            c, n, N = ph.contact, ph.n, ph.N
+            T, X, U, A = ph.unpack(xs)
             effort += T / N * float(np.sum(U**2))
             if c != Contact.FLIGHT:  # the finite ground force at both ends of every interval
                 for i in range(N):
@@ -573,88 +415,6 @@ def landing_start(arrays: dict, lead_time_s: float = 0.1) -> tuple[float, np.nda
     ok = flight[t[flight] <= t_td - lead_time_s + 1e-12]
     i = int(ok[-1]) if ok.size else int(flight[0])
     return float(t[i]), np.asarray(arrays["q"][i], float), np.asarray(arrays["v"][i], float)
-
-
-def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
-    """Joint reference at ``dt``: every interval re-integrated from its node with Pinocchio.
-
-    Returns (t, q, v, a, tau): times [s] from the problem's start, joint angles, speeds and
-    accelerations (ankle, knee, hip), and the interval's torque held over it.
-    """
-    plant = Plant(leg, None)
-    ts, qs, vs, as_, taus = out = [], [], [], [], []
-    for p, c in enumerate(_PHASES):
-        nb = leg.n_base(c)
-        for i in range(len(sol.tau[p])):
-            q, v = sol.q6[p][i][3 - nb :].copy(), sol.v6[p][i][3 - nb :].copy()
-            sample_interval(plant, c, q, v, sol.tau[p][i], sol.t[p][i], sol.t[p][i + 1], dt, out)
-    ts.append(sol.t[-1][-1])
-    qs.append(sol.q6[-1][-1, 3:])
-    vs.append(sol.v6[-1][-1, 3:])
-    as_.append(np.zeros(3))
-    taus.append(sol.tau[-1][-1])
-    t = np.array(ts)
-    keep = np.concatenate([[True], np.diff(t) > 1e-9])  # zero-length phases
-    return tuple(np.array(x)[keep] for x in (ts, qs, vs, as_, taus))
-
-
-class PhaseClock:
-    """Re-times a tracker's reference at the contact events that really happen.
-
-    The plan touches down and strikes the heel at its own instants; the replay's impacts come a
-    little earlier or later. When the next contact of the plan is reached, the reference clock
-    is shifted so that the plan's event time matches the real one (a time-based reference
-    would otherwise, e.g., keep flying on the ground and let the toe unload and bounce). Back
-    in an earlier contact (heel-off, a bounce) the clock runs on.
-
-    Args:
-        tracker: Controller with ``step(contact, q, v, known_force, time_s)``.
-        events: Plan time of the start of each contact [s], in the plan's order.
-    """
-
-    def __init__(self, tracker, events: dict[Contact, float]) -> None:
-        self.tracker = tracker
-        self.order = list(events)
-        self.events = dict(events)
-        self.offset_s = 0.0
-        self.stage = 0
-
-    def step(self, contact: Contact, q, v, known_force, time_s: float):
-        """The tracker's output with the reference clock re-timed at the contact events."""
-        k = self.order.index(contact) if contact in self.order else -1
-        if k > self.stage:
-            self.stage = k
-            self.offset_s = self.events[contact] - time_s
-        return self.tracker.step(contact, q, v, known_force, time_s + self.offset_s)
-
-
-def replay_landing(
-    leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0
-) -> SimulationResult:
-    """Re-simulate the optimal landing with the Schur-complement controller tracking it.
-
-    The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
-    the re-integrated plan (in flight too), the contacts and impacts happen by physics
-    (:func:`jumpctl.sim.landing.simulate_landing`), the reference is re-timed at the real touchdown
-    and heel strike (:class:`PhaseClock`), and the last posture is held at the end.
-    """
-    t, q, v, a, tau = landing_reference(leg, sol)
-    acts = sol.settings.actuators
-    tracker = TrajectoryTracker(
-        leg, acts.actuated_mask, t, q, v, a, tau_ff=tau, track_in_flight=True, hold_final=True
-    )
-    events = {
-        Contact.FLIGHT: 0.0,
-        Contact.TOE_PIVOT: float(sol.t[1][0]),
-        Contact.FLAT_FOOT: float(sol.t[2][0]),
-    }
-    tracker = PhaseClock(tracker, events)
-    cfg = LandingConfig(
-        actuators=acts,
-        friction_coefficient=sol.settings.friction_coefficient,
-        max_time_s=max_time_s,
-    )
-    return simulate_landing(leg, sol.q6[0][0], sol.v6[0][0], tracker, cfg)
 
 
 def solution_arrays(sol: LandingSolution) -> dict[str, np.ndarray]:
@@ -739,7 +499,7 @@ def land_jump(
             "build_time_s": sol.build_time_s,
             "solve_time_s": sol.solve_time_s,
             "nodes": list(settings.nodes),
-            "transcription": TRANSCRIPTIONS["collocation"],
+            "transcription": HermiteSimpson.description,
         },
         "plan": plan,
         "replay": rs,

@@ -1,17 +1,37 @@
-"""Checks of an optimal jump with jumpctl's numeric models: dynamics gaps and a full replay."""
+"""Checks of an optimum with jumpctl's numeric models: one dense reference, gaps and replays.
+
+Every interval of a plan (jump or landing) is re-integrated from its start node under its
+torque with Pinocchio (:class:`jumpctl.sim.plant.Plant`): :func:`dense_reference` samples that
+at any step, :func:`dynamics_gaps` compares its end with the next node, and :func:`replay` /
+:func:`replay_landing` re-simulate the plan with the tracking controller.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import dataclass
+
 import numpy as np
-from jumpctl.ocp.problem import OcpSolution
 
 from jumpctl.control import TrajectoryTracker
-from jumpctl.model.leg import LegModel
+from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation, LinkParams
+from jumpctl.ocp.solution import LandingSolution, OcpSolution
+from jumpctl.sim.landing import LandingConfig, simulate_landing
 from jumpctl.sim.plant import Plant
-from jumpctl.sim.robot import SimulationConfig, simulate_with_controller
+from jumpctl.sim.robot import SimulationConfig, SimulationResult, simulate_with_controller
 
-__all__ = ["dynamics_gaps", "replay", "dense_reference", "sample_interval"]
+__all__ = [
+    "Interval",
+    "intervals",
+    "dynamics_gaps",
+    "replay",
+    "replay_landing",
+    "dense_reference",
+    "landing_reference",
+    "sample_interval",
+    "PhaseClock",
+]
 
 
 def _link(sol: OcpSolution) -> LinkParams | None:
@@ -19,11 +39,50 @@ def _link(sol: OcpSolution) -> LinkParams | None:
     return LinkParams(sol.stiffness_N_per_m, s.damping_N_s_per_m) if sol.stiffness_N_per_m else None
 
 
-def _intervals(leg: LegModel, sol: OcpSolution):
-    """Yield (i, contact, nb, q, v, plant) per interval, the plant's link set up.
+@dataclass
+class Interval:
+    """One interval of a plan in its contact's coordinates.
 
-    The link's rest length is |BC| at the start of its first phase, as in the optimiser.
+    Attributes:
+        contact: Contact model.
+        q0: Start configuration.
+        v0: Start velocity.
+        q1: End configuration (the next node).
+        v1: End velocity.
+        tau: Joint torques held over the interval [N·m].
+        t0_s: Start time [s].
+        t1_s: End time [s].
+        plant: The plant to integrate it with (its link set up).
     """
+
+    contact: Contact
+    q0: np.ndarray
+    v0: np.ndarray
+    q1: np.ndarray
+    v1: np.ndarray
+    tau: np.ndarray
+    t0_s: float
+    t1_s: float
+    plant: Plant
+
+
+def intervals(leg: LegModel, sol: OcpSolution | LandingSolution) -> Iterator[Interval]:
+    """Every interval of a jump or landing plan, in time order.
+
+    For a jump the plant carries the link, its rest length |BC| at the start of its first
+    phase, as in the optimiser; the landing has no link.
+    """
+    if isinstance(sol, LandingSolution):
+        plant = Plant(leg, None)
+        for p, c in enumerate((Contact.FLIGHT, Contact.TOE_PIVOT, Contact.FLAT_FOOT)):
+            nb = leg.n_base(c)
+            q6, v6, t = sol.q6[p], sol.v6[p], sol.t[p]
+            for i in range(len(sol.tau[p])):
+                yield Interval(
+                    c, q6[i][3 - nb :].copy(), v6[i][3 - nb :].copy(), q6[i + 1][3 - nb :],
+                    v6[i + 1][3 - nb :], sol.tau[p][i], t[i], t[i + 1], plant,
+                )  # fmt: skip
+        return
     plant = Plant(leg, _link(sol))
     L0 = None
     for i in range(len(sol.tau)):
@@ -34,23 +93,24 @@ def _intervals(leg: LegModel, sol: OcpSolution):
             plant.rest_length_m = None
             L0 = plant.link_state(c, q, v).length_m
         plant.rest_length_m = L0 if link_on else None
-        yield i, c, nb, q, v, plant
+        yield Interval(
+            c, q, v, sol.q6[i + 1][3 - nb :], sol.v6[i + 1][3 - nb :], sol.tau[i], sol.t[i],
+            sol.t[i + 1], plant,
+        )  # fmt: skip
 
 
-def dynamics_gaps(leg: LegModel, sol: OcpSolution, substeps: int = 8) -> float:
+def dynamics_gaps(leg: LegModel, sol: OcpSolution | LandingSolution, substeps: int = 8) -> float:
     """Largest state mismatch when each interval is re-integrated with Pinocchio.
 
     Every interval is integrated from its start node with its torque by
-    :class:`jumpctl.sim.robot.Plant` (ABA, RK4 with ``substeps`` steps) and compared with the
+    :class:`jumpctl.sim.plant.Plant` (ABA, RK4 with ``substeps`` steps) and compared with the
     next node, in the interval's contact model; returns max |Δx| (rad, rad/s, m, m/s mixed).
     """
     worst = 0.0
-    for i, c, nb, q, v, plant in _intervals(leg, sol):
-        dt = sol.t[i + 1] - sol.t[i]
-        qn, vn = plant.rk4(c, q, v, sol.tau[i], dt / substeps, substeps)
-        gap = max(
-            np.abs(qn - sol.q6[i + 1][3 - nb :]).max(), np.abs(vn - sol.v6[i + 1][3 - nb :]).max()
-        )
+    for iv in intervals(leg, sol):
+        dt = iv.t1_s - iv.t0_s
+        qn, vn = iv.plant.rk4(iv.contact, iv.q0, iv.v0, iv.tau, dt / substeps, substeps)
+        gap = max(np.abs(qn - iv.q1).max(), np.abs(vn - iv.v1).max())
         worst = max(worst, float(gap))
     return worst
 
@@ -76,24 +136,42 @@ def sample_interval(plant: Plant, c, q, v, tau, t0: float, t1: float, dt: float,
         q, v = plant.rk4(c, q, v, tau, h / 2, 2)
 
 
-def dense_reference(leg: LegModel, sol: OcpSolution, dt: float = 1e-3):
+def dense_reference(leg: LegModel, sol: OcpSolution | LandingSolution, dt: float = 1e-3):
     """Joint reference at ``dt``: every interval re-integrated from its node with Pinocchio.
 
-    Returns (t, q, v, a, tau) with q, v, a the joints (ankle, knee, hip) and tau the interval's
-    torque held over it.
+    Works for a jump and a landing plan alike. The last sample is the plan's final node with
+    the last torque; its acceleration is the previous sample's for a jump (take-off) and zero
+    for a landing (at rest). Zero-length intervals (an empty phase) leave no sample.
+
+    Returns:
+        (t, q, v, a, tau): times [s] from the plan's start, joint angles, speeds and
+        accelerations (ankle, knee, hip), and the interval's torque held over it.
     """
     ts, qs, vs, as_, taus = out = [], [], [], [], []
-    for i, c, _nb, q, v, plant in _intervals(leg, sol):
-        sample_interval(plant, c, q, v, sol.tau[i], sol.t[i], sol.t[i + 1], dt, out)
-    ts.append(sol.t[-1])
-    qs.append(sol.q6[-1, 3:])
-    vs.append(sol.v6[-1, 3:])
-    as_.append(as_[-1])
-    taus.append(sol.tau[-1])
-    return tuple(np.array(x) for x in (ts, qs, vs, as_, taus))
+    for iv in intervals(leg, sol):
+        sample_interval(iv.plant, iv.contact, iv.q0, iv.v0, iv.tau, iv.t0_s, iv.t1_s, dt, out)
+    if isinstance(sol, LandingSolution):
+        t_end, q_end, v_end = sol.t[-1][-1], sol.q6[-1][-1], sol.v6[-1][-1]
+        a_end, tau_end = np.zeros(3), sol.tau[-1][-1]
+    else:
+        t_end, q_end, v_end = sol.t[-1], sol.q6[-1], sol.v6[-1]
+        a_end, tau_end = as_[-1], sol.tau[-1]
+    ts.append(t_end)
+    qs.append(q_end[3:])
+    vs.append(v_end[3:])
+    as_.append(a_end)
+    taus.append(tau_end)
+    t = np.array(ts)
+    keep = np.concatenate([[True], np.diff(t) > 1e-9])
+    return tuple(np.array(x)[keep] for x in (ts, qs, vs, as_, taus))
 
 
-def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0):
+def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
+    """The landing's :func:`dense_reference` (kept under its old name)."""
+    return dense_reference(leg, sol, dt)
+
+
+def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0) -> SimulationResult:
     """Re-simulate the optimum with the Schur-complement controller tracking it.
 
     The optimal torques are fed forward and the Schur-complement PD of eqs. (25)–(26) corrects
@@ -115,3 +193,62 @@ def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0):
         urdf_path=s.urdf_path,
     )
     return simulate_with_controller(cfg, leg, tracker, q_start=sol.q6[0, 3:])
+
+
+class PhaseClock:
+    """Re-times a tracker's reference at the contact events that really happen.
+
+    The plan touches down and strikes the heel at its own instants; the replay's impacts come a
+    little earlier or later. When the next contact of the plan is reached, the reference clock
+    is shifted so that the plan's event time matches the real one (a time-based reference
+    would otherwise, e.g., keep flying on the ground and let the toe unload and bounce). Back
+    in an earlier contact (heel-off, a bounce) the clock runs on.
+
+    Args:
+        tracker: Controller with ``step(contact, q, v, known_force, time_s)``.
+        events: Plan time of the start of each contact [s], in the plan's order.
+    """
+
+    def __init__(self, tracker, events: dict[Contact, float]) -> None:
+        self.tracker = tracker
+        self.order = list(events)
+        self.events = dict(events)
+        self.offset_s = 0.0
+        self.stage = 0
+
+    def step(self, contact: Contact, q, v, known_force, time_s: float):
+        """The tracker's output with the reference clock re-timed at the contact events."""
+        k = self.order.index(contact) if contact in self.order else -1
+        if k > self.stage:
+            self.stage = k
+            self.offset_s = self.events[contact] - time_s
+        return self.tracker.step(contact, q, v, known_force, time_s + self.offset_s)
+
+
+def replay_landing(
+    leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0
+) -> SimulationResult:
+    """Re-simulate the optimal landing with the Schur-complement controller tracking it.
+
+    The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
+    the re-integrated plan (in flight too), the contacts and impacts happen by physics
+    (:func:`jumpctl.sim.landing.simulate_landing`), the reference is re-timed at the real touchdown
+    and heel strike (:class:`PhaseClock`), and the last posture is held at the end.
+    """
+    t, q, v, a, tau = dense_reference(leg, sol)
+    acts = sol.settings.actuators
+    tracker = TrajectoryTracker(
+        leg, acts.actuated_mask, t, q, v, a, tau_ff=tau, track_in_flight=True, hold_final=True
+    )
+    events = {
+        Contact.FLIGHT: 0.0,
+        Contact.TOE_PIVOT: float(sol.t[1][0]),
+        Contact.FLAT_FOOT: float(sol.t[2][0]),
+    }
+    tracker = PhaseClock(tracker, events)
+    cfg = LandingConfig(
+        actuators=acts,
+        friction_coefficient=sol.settings.friction_coefficient,
+        max_time_s=max_time_s,
+    )
+    return simulate_landing(leg, sol.q6[0][0], sol.v6[0][0], tracker, cfg)

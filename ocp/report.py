@@ -5,10 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from jumpctl.ocp.problem import TRANSCRIPTIONS, OcpSolution
 
 from jumpctl.io.results import write_npz_atomic, write_result
+from jumpctl.model.dynamics import com_state
 from jumpctl.model.leg import Contact, LegModel
+from jumpctl.ocp.solution import OcpSolution
+from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
 __all__ = ["solution_summary", "write_solution"]
 
@@ -27,14 +29,16 @@ def _replay_gap(sol: OcpSolution, replay_arrays: dict) -> float:
 def solution_summary(
     leg: LegModel, sol: OcpSolution, replay, table: list[dict], dynamics_gap: float
 ) -> dict:
-    """``summary.json`` content of a solve (optimum, solver record, replay, multistart spread)."""
+    """``summary.json`` content of a solve (optimum, solver record, replay, multistart spread).
+
+    ``model`` is the settings' model kind (:attr:`~jumpctl.ocp.jump.JumpOcpSettings.model`),
+    so a custom robot URDF is labelled a robot.
+    """
     g = leg.gravity_mps2
     standing = leg.standing_com_height_m
     rs = dict(replay.summary)
     # optimum's own take-off state
     last = len(sol.t) - 1
-    from jumpctl.model.dynamics import com_state
-
     air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
     com, vcom, _, _ = com_state(air, d, sol.q6[last], sol.v6[last])
     dt = np.diff(sol.t)
@@ -45,7 +49,7 @@ def solution_summary(
     s = rs
     s.update(
         {
-            "model": "human" if sol.settings.urdf_path else "biarticular_leg",
+            "model": sol.settings.model,
             "source": "optimal control (ocp)",
             "layout": sol.settings.layout,
             "link_enabled": sol.settings.layout != "no_link",

@@ -12,6 +12,13 @@
   the nodes, which is why each interval has its own start and end accelerations.
 
 The same functions transcribe the jump's phases and the small test problems with known optima.
+
+A phase of a programme is transcribed by a **transcription object** (:class:`HermiteSimpson`,
+:class:`MultipleShooting`; :func:`make_transcription` by name). It owns what differs between
+the schemes: its extra decision variables (the collocation accelerations), its interval
+function and dynamics rows, the points of an interval where path constraints are evaluated
+(:meth:`~HermiteSimpson.node_values`) and its rows inside an interval. A programme only asks it
+for those; it never branches on the transcription itself.
 """
 
 from __future__ import annotations
@@ -19,8 +26,25 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import casadi as ca
+import numpy as np
+import pinocchio as pin
 
-__all__ = ["rk4_step", "shooting_function", "hermite_simpson", "collocation_function"]
+__all__ = [
+    "TRANSCRIPTIONS",
+    "HermiteSimpson",
+    "MultipleShooting",
+    "make_transcription",
+    "rk4_step",
+    "shooting_function",
+    "hermite_simpson",
+    "collocation_function",
+]
+
+#: Transcriptions by setting value, with the description written to ``summary.json``.
+TRANSCRIPTIONS = {
+    "collocation": "Hermite-Simpson collocation on inverse dynamics",
+    "shooting": "multiple shooting, RK4 on forward dynamics",
+}
 
 
 def rk4_step(f: Callable, x, dt, substeps: int = 1):
@@ -92,3 +116,228 @@ def collocation_function(
         residual(q1, v1, a1, u, p),
     )
     return ca.Function(name, [x0, x1, a, u, dt, p], [eq], ["x0", "x1", "a", "u", "dt", "p"], ["eq"])
+
+
+# ---------------------------------------------------------------------- transcription objects
+# The phase ``ph`` handed to these methods is a :class:`jumpctl.ocp.phases.PhaseVars` (contact,
+# link engaged, n, nb, N, duration T, states X, torques U); ``nlp`` a
+# :class:`jumpctl.ocp.phases.NlpBuilder`; ``lib`` a :class:`jumpctl.ocp.library.PhaseLibrary`.
+# The points where path rows are evaluated (``at``): "start" (every interval's start), "end"
+# (every interval's end) or "nodes" (the N starts and the last interval's end).
+
+
+class HermiteSimpson:
+    """Hermite–Simpson collocation on inverse dynamics (see the module docstring).
+
+    Per phase the accelerations at the start, middle and end of every interval (3n × N) are
+    decision variables; the path rows are evaluated with the node's own acceleration.
+    """
+
+    name = "collocation"
+    description = TRANSCRIPTIONS["collocation"]
+
+    def interval_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x0, x1, a, u, dt, k, L0) -> (eq, taut)`` of one interval.
+
+        ``a`` stacks the start, middle and end accelerations; ``eq`` (= 0) the 2n defects and
+        the 3n RNEA residuals divided by the library's torque scale; ``taut`` (≥ 0) the link's
+        L − L0 and tension at the midpoint (empty without link).
+        """
+
+        def build():
+            n = lib.leg.models[c].nv
+            x0, x1 = ca.SX.sym("x0", 2 * n), ca.SX.sym("x1", 2 * n)
+            A, u = ca.SX.sym("a", 3 * n), ca.SX.sym("u", 3)
+            k, L0, dt = ca.SX.sym("k"), ca.SX.sym("L0"), ca.SX.sym("dt")
+            q0, v0, q1, v1 = x0[:n], x0[n:], x1[:n], x1[n:]
+            a0, am, a1 = A[:n], A[n : 2 * n], A[2 * n :]
+            defects, qm, vm = hermite_simpson(q0, v0, q1, v1, a0, am, a1, dt)
+            residual = lib.residual(c, link_on, u, k, L0)
+            eq = ca.vertcat(
+                defects, residual(q0, v0, a0), residual(qm, vm, am), residual(q1, v1, a1)
+            )
+            if link_on:
+                Lm, Tm, _ = lib.link_terms(c, qm, vm, k, L0)
+                taut = ca.vertcat(Lm - L0, Tm)
+            else:
+                taut = ca.SX.zeros(0)
+            return ca.Function(
+                f"colloc_{c.name}_{int(link_on)}", [x0, x1, A, u, dt, k, L0], [eq, taut],
+                ["x0", "x1", "a", "u", "dt", "k", "L0"], ["eq", "taut"],
+            )  # fmt: skip
+
+        return lib.cached(("colloc", c, link_on), build)
+
+    def node_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x, a, k, L0) -> (wrench, L, T, com, vcom)`` at a point with acceleration ``a``."""
+
+        def build():
+            n = lib.leg.models[c].nv
+            x, acc = ca.SX.sym("x", 2 * n), ca.SX.sym("a", n)
+            k, L0 = ca.SX.sym("k"), ca.SX.sym("L0")
+            return ca.Function(
+                f"node_a_{c.name}_{int(link_on)}", [x, acc, k, L0],
+                lib.node_outputs(c, link_on, x, acc, k, L0), ["x", "a", "k", "L0"],
+                ["wrench", "L", "T", "com", "vcom"],
+            )  # fmt: skip
+
+        return lib.cached(("node_a", c, link_on), build)
+
+    def add_variables(self, nlp, ph) -> None:
+        """The phase's accelerations (unbounded), after its states and torques."""
+        ph.A = ca.MX.sym(f"A{ph.index}", 3 * ph.n, ph.N)
+        ph.i_A = nlp.add_w(ph.A, np.full(ph.A.numel(), -np.inf), np.full(ph.A.numel(), np.inf))
+
+    def add_dynamics(self, nlp, lib, ph, k, L0) -> None:
+        """Defects and residuals (= 0); with the link, taut at every interval's midpoint."""
+        fn = self.interval_function(lib, ph.contact, ph.link)
+        N, X = ph.N, ph.X
+        eq, taut = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.T / N, k, L0)
+        nlp.add_g(eq, 0.0, 0.0)
+        if ph.link:
+            nlp.add_g(taut, 0.0, np.inf)
+
+    def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
+        """(states, [wrench, L, T, com, vcom]) at the points ``at``, each with its own
+        acceleration."""
+        N, n, X, A = ph.N, ph.n, ph.X, ph.A
+        if at == "end":
+            Xc, Ac = X[:, 1:], A[2 * n :, :]
+        else:
+            Xc, Ac = X[:, :N], A[:n, :]
+            if at == "nodes":
+                Xc, Ac = ca.horzcat(Xc, X[:, N]), ca.horzcat(Ac, A[2 * n :, N - 1])
+        fn = self.node_function(lib, ph.contact, ph.link)
+        return Xc, nlp.call(fn, Xc.shape[1], Xc, Ac, k, L0)
+
+    def add_interval_rows(self, nlp, lib, ph, k, L0) -> None:
+        """Nothing: the midpoint rows are part of :meth:`add_dynamics`."""
+
+    def guess_variables(self, leg, ph, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Start, middle and end accelerations per interval (3n × N) by Pinocchio's ABA.
+
+        The guessed states under the guessed torques, the link left out.
+        """
+        c = ph.contact
+        model, data = leg.models[c], leg.datas[c]
+        n, nb = model.nv, leg.n_base(c)
+        out = np.zeros((3 * n, U.shape[1]))
+        for i in range(U.shape[1]):
+            tau = np.concatenate([np.zeros(nb), U[:, i]])
+            a0 = pin.aba(model, data, X[:n, i], X[n:, i], tau)
+            a1 = pin.aba(model, data, X[:n, i + 1], X[n:, i + 1], tau)
+            out[:, i] = np.concatenate([a0, 0.5 * (a0 + a1), a1])
+        return out
+
+
+class MultipleShooting:
+    """Multiple shooting with ``substeps`` RK4 steps of the SX forward dynamics per interval.
+
+    The path rows are evaluated with the forward-dynamics acceleration under the interval's
+    torque; with the link, taut also after half an interval.
+
+    Args:
+        substeps: RK4 steps per interval.
+    """
+
+    name = "shooting"
+    description = TRANSCRIPTIONS["shooting"]
+
+    def __init__(self, substeps: int = 1) -> None:
+        self.substeps = substeps
+
+    def _syms(self, lib, c):
+        n = lib.leg.models[c].nv
+        x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", 3)
+        k, L0, dt = ca.SX.sym("k"), ca.SX.sym("L0"), ca.SX.sym("dt")
+        return n, x, u, k, L0, dt
+
+    def interval_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x, u, dt, k, L0) -> x_next``: RK4 over one interval."""
+
+        def build():
+            _, x, u, k, L0, dt = self._syms(lib, c)
+            f = lib.forward(c, link_on, u, k, L0)
+            x_next = rk4_step(f, x, dt, self.substeps)
+            return ca.Function(
+                f"step_{c.name}_{int(link_on)}", [x, u, dt, k, L0], [x_next],
+                ["x", "u", "dt", "k", "L0"], ["x_next"],
+            )  # fmt: skip
+
+        return lib.cached(("step", c, link_on, self.substeps), build)
+
+    def node_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x, u, k, L0) -> (wrench, L, T, com, vcom)`` under the torques ``u``."""
+
+        def build():
+            n, x, u, k, L0, _ = self._syms(lib, c)
+            f = lib.forward(c, link_on, u, k, L0)
+            return ca.Function(
+                f"node_{c.name}_{int(link_on)}", [x, u, k, L0],
+                lib.node_outputs(c, link_on, x, f(x)[n:], k, L0), ["x", "u", "k", "L0"],
+                ["wrench", "L", "T", "com", "vcom"],
+            )  # fmt: skip
+
+        return lib.cached(("node", c, link_on), build)
+
+    def midpoint_function(self, lib, c) -> ca.Function:
+        """``(x, u, dt, k, L0) -> taut``: the link's L − L0 and tension after half an interval.
+
+        A stiff link that went slack between two nodes would push in the NLP but not in
+        reality.
+        """
+
+        def build():
+            n, x, u, k, L0, dt = self._syms(lib, c)
+            f = lib.forward(c, True, u, k, L0)
+            xm = rk4_step(f, x, 0.5 * dt, self.substeps)
+            Lm, Tm, _ = lib.link_terms(c, xm[:n], xm[n:], k, L0)
+            return ca.Function(
+                f"mid_{c.name}", [x, u, dt, k, L0], [ca.vertcat(Lm - L0, Tm)],
+                ["x", "u", "dt", "k", "L0"], ["taut"],
+            )  # fmt: skip
+
+        return lib.cached(("mid", c, self.substeps), build)
+
+    def add_variables(self, nlp, ph) -> None:
+        """None: the states and torques are all."""
+
+    def add_dynamics(self, nlp, lib, ph, k, L0) -> None:
+        """Continuity of every interval's RK4 end state with the next node (= 0)."""
+        fn = self.interval_function(lib, ph.contact, ph.link)
+        N, X = ph.N, ph.X
+        (Xn,) = nlp.call(fn, N, X[:, :N], ph.U, ph.T / N, k, L0)
+        nlp.add_g(Xn - X[:, 1:], 0.0, 0.0)
+
+    def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
+        """(states, [wrench, L, T, com, vcom]) at the points ``at`` under each interval's
+        torque."""
+        N, X, U = ph.N, ph.X, ph.U
+        if at == "end":
+            Xc, Uc = X[:, 1:], U
+        else:
+            Xc, Uc = X[:, :N], U
+            if at == "nodes":
+                Xc, Uc = ca.horzcat(Xc, X[:, N]), ca.horzcat(U, U[:, N - 1])
+        fn = self.node_function(lib, ph.contact, ph.link)
+        return Xc, nlp.call(fn, Xc.shape[1], Xc, Uc, k, L0)
+
+    def add_interval_rows(self, nlp, lib, ph, k, L0) -> None:
+        """With the link: taut after half of every interval (≥ 0)."""
+        if ph.link:
+            (M,) = nlp.call(self.midpoint_function(lib, ph.contact), ph.N, ph.X[:, : ph.N],
+                            ph.U, ph.T / ph.N, k, L0)  # fmt: skip
+            nlp.add_g(M, 0.0, np.inf)
+
+    def guess_variables(self, leg, ph, X: np.ndarray, U: np.ndarray) -> None:
+        """None: shooting has no extra variables."""
+        return None
+
+
+def make_transcription(name: str, substeps: int = 1):
+    """The transcription object of a setting value (a key of :data:`TRANSCRIPTIONS`)."""
+    if name == "collocation":
+        return HermiteSimpson()
+    if name == "shooting":
+        return MultipleShooting(substeps)
+    raise ValueError(f"unknown transcription {name!r}; one of {sorted(TRANSCRIPTIONS)}")

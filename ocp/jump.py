@@ -1,0 +1,505 @@
+"""The optimal squat jump: a programme of three phases (CasADi + IPOPT).
+
+Transcription (``transcription`` setting), both with piecewise-constant motor torques (the
+simulator's zero-order hold) and the state at every node:
+
+* ``"collocation"`` (default): **Hermite–Simpson collocation on the inverse dynamics**. The
+  accelerations at the start, middle and end of every interval are decision variables and the
+  equations of motion are imposed there as RNEA residuals ``M(q) a + h − τ − Q_link = 0``. Why:
+  inverse dynamics is a short, low-degree expression, so its exact Hessian is cheap, while
+  integrating forward dynamics needs the symbolic solve with the mass matrix, whose nested RK4
+  second derivatives were 3/4 of the solve time; the scheme is fourth-order accurate inside an
+  interval (the torque is constant there), so the optimum still replays in the simulator. The
+  ground wrench follows from the same accelerations.
+* ``"shooting"``: **multiple shooting** with ``substeps`` RK4 steps of the SX forward dynamics
+  per interval, the simulator's own integrator (kept as an independent second transcription;
+  tests check that both reach the same optimum).
+
+Phases (each with its own free duration and N intervals; state continuity at the boundaries):
+
+* ``no_link``: flat foot → toe pivot → toe pivot → take-off (three phases like the others);
+* ``flat``: flat foot (link disabled) → flat foot, link engaged at the free activation instant →
+  toe pivot with the link → take-off;
+* ``toe``: flat foot → toe pivot (link disabled) → toe pivot, link engaged → take-off.
+
+Constraints: the actuator model (torque–speed line from the supply voltage and the current
+limit, both linear in torque and speed, checked at both ends of every interval; the rotor
+inertia is in the dynamics as armature), joint and speed limits, normal force ≥ 0, friction cone
+|Fx| ≤ μ Fz, centre of pressure between heel and toe while flat-footed, heel above ground on the
+toe, zero normal force at take-off, joints able to stop in flight before their extension limits
+at full motor torque, no horizontal COM velocity at take-off, bounded angular
+momentum about the COM at take-off, and the squat start at rest.
+
+The link: rest length L0 = |BC| at the start of its first phase (the activation instant); the
+tension T = k (L − L0) + b L̇ is used without the wire's max(·, 0): instead the engaged phases are
+constrained to the taut branch (L ≥ L0, T ≥ 0) at every node and in the middle of every
+interval. That keeps the NLP smooth; a motion that would
+need a slack wire is excluded (the replay simulates the wire exactly, slack included).
+
+Objective: maximise the ballistic COM apex after take-off, z + v_z²/(2g), with a small penalty on
+torque changes between intervals.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.actuators import ActuatorSet
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import SquatSpec, squat_posture
+from jumpctl.ocp.compiled import cache_key, compiled_library, default_cache_dir
+from jumpctl.ocp.library import PhaseLibrary
+from jumpctl.ocp.phases import (
+    Continuity,
+    FixedStart,
+    NlpBuilder,
+    Phase,
+    PhaseVars,
+    add_phase,
+    ipopt_options,
+)
+from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, taut_rows, torque_speed_rows
+from jumpctl.ocp.solution import OcpSolution
+from jumpctl.ocp.transcription import TRANSCRIPTIONS, make_transcription
+
+__all__ = [
+    "JumpOcpSettings",
+    "JumpOcp",
+    "LAYOUTS",
+    "STIFFNESS_BOUNDS_N_PER_M",
+    "FreeSquatStart",
+]
+
+#: Default bounds of a free link stiffness by model kind [N/m] (``JumpOcpSettings.model``).
+STIFFNESS_BOUNDS_N_PER_M: dict[str, tuple[float, float]] = {
+    "biarticular_leg": (500.0, 60000.0),
+    "human": (5e4, 5e6),
+}
+
+LAYOUTS: dict[str, tuple[tuple[Contact, bool], ...]] = {
+    # the conventional robot has the same three phases (and phase caps) as the link layouts,
+    # so that layouts are compared on equal terms
+    "no_link": ((Contact.FLAT_FOOT, False), (Contact.TOE_PIVOT, False), (Contact.TOE_PIVOT, False)),
+    "flat": ((Contact.FLAT_FOOT, False), (Contact.FLAT_FOOT, True), (Contact.TOE_PIVOT, True)),
+    "toe": ((Contact.FLAT_FOOT, False), (Contact.TOE_PIVOT, False), (Contact.TOE_PIVOT, True)),
+}
+
+
+
+@dataclass(frozen=True)
+class JumpOcpSettings:
+    """Settings of one optimal-jump problem.
+
+    Attributes:
+        layout: Phase layout, a key of :data:`LAYOUTS`.
+        nodes: Intervals per phase (every layout has three phases, so all have the same time
+            resolution and the same longest push-off).
+        stiffness_N_per_m: Link stiffness [N/m]; None: a decision variable within the bounds.
+        stiffness_bounds_N_per_m: (min, max) of the free stiffness [N/m].
+        damping_N_s_per_m: Link damping [N·s/m].
+        activation_time_s: Fixed activation instant [s]; None: free.
+        actuators: Motors and gears.
+        friction_coefficient: μ.
+        cop_margin_m: The centre of pressure stays this far inside heel and toe while
+            flat-footed [m] (a plan on the toe's edge lifts the heel in the replay).
+        squat: Start posture (at rest, flat foot).
+        phase_duration_bounds_s: Bounds of every phase duration [s].
+        max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s].
+        trunk_pitch_range_rad: (min, max) trunk pitch in the world during push-off [rad]; keeps
+            the optimiser from a jack-knife trunk swing, which is not the jump this robot does.
+        allow_countermovement: If False (a squat jump) the COM may not move down in stance.
+        transcription: ``"collocation"`` (Hermite–Simpson on inverse dynamics) or ``"shooting"``
+            (RK4 on forward dynamics); see the module docstring.
+        substeps: RK4 steps per shooting interval (``"shooting"`` only).
+        max_interval_s: Longest interval [s]; bounds every phase to nodes × this, so
+            that one RK4 step stays accurate (the optimiser would otherwise exploit the
+            integration error of long intervals).
+        flight_stop_fraction: Fraction of the ideal deceleration (stall torque over the
+            joint's apparent inertia in flight) assumed available to stop each joint before its
+            extension limit after take-off; the joints brake together, so less than 1.
+        torque_rate_weight: Weight of Σ‖Δτ‖² in the objective [m/(N·m)²].
+        max_iter: IPOPT iteration limit.
+        free_squat_knee_range_rad: If given, the squat posture is a decision variable too: the
+            start is at rest with the knee within this range [rad], the trunk within its range,
+            the COM over the foot and the gravity torques within the actuators' stall torques
+            (a posture the motors can hold); ``squat`` is then only the initial guess.
+        urdf_path: Model URDF (None: the shipped robot; a human model's ``human.urdf``).
+        model: What the URDF describes, a key of :data:`STIFFNESS_BOUNDS_N_PER_M`
+            (``"biarticular_leg"``: a robot, shipped or custom; ``"human"``); written to
+            ``summary.json`` as ``model``.
+        expand: Expand the NLP to SX before solving (faster evaluation).
+        ipopt_options: Extra IPOPT options as (name, value) pairs.
+    """
+
+    layout: str = "flat"
+    nodes: int = 15
+    stiffness_N_per_m: float | None = None
+    stiffness_bounds_N_per_m: tuple[float, float] = STIFFNESS_BOUNDS_N_PER_M["biarticular_leg"]
+    damping_N_s_per_m: float = 20.0
+    activation_time_s: float | None = None
+    actuators: ActuatorSet = field(default_factory=ActuatorSet)
+    friction_coefficient: float = 0.8
+    cop_margin_m: float = 0.01
+    squat: SquatSpec = field(default_factory=SquatSpec)
+    phase_duration_bounds_s: tuple[float, float] = (0.01, 0.4)
+    max_angular_momentum: float = 0.05
+    trunk_pitch_range_rad: tuple[float, float] = (math.radians(-10.0), math.radians(45.0))
+    allow_countermovement: bool = False
+    transcription: str = "collocation"
+    substeps: int = 1
+    max_interval_s: float = 0.01
+    flight_stop_fraction: float = 0.5
+    torque_rate_weight: float = 1e-5
+    max_iter: int = 1000
+    free_squat_knee_range_rad: tuple[float, float] | None = None
+    urdf_path: str | None = None
+    model: str = "biarticular_leg"
+    expand: bool = False
+    ipopt_options: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.layout not in LAYOUTS:
+            raise ParameterError("layout", self.layout, f"must be one of {sorted(LAYOUTS)}")
+        if self.transcription not in TRANSCRIPTIONS:
+            raise ParameterError(
+                "transcription", self.transcription, f"must be one of {sorted(TRANSCRIPTIONS)}"
+            )
+        if self.model not in STIFFNESS_BOUNDS_N_PER_M:
+            raise ParameterError(
+                "model", self.model, f"must be one of {sorted(STIFFNESS_BOUNDS_N_PER_M)}"
+            )
+        if not (isinstance(self.nodes, int) and self.nodes >= 3):
+            raise ParameterError("nodes", self.nodes, "must be an integer >= 3")
+        lo, hi = self.stiffness_bounds_N_per_m
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+            raise ParameterError(
+                "stiffness_bounds_N_per_m",
+                (lo, hi),
+                "need 0 < min <= max (min > max is an empty range)",
+            )
+        k = self.stiffness_N_per_m
+        if k is not None and not (math.isfinite(k) and k > 0):
+            raise ParameterError("stiffness_N_per_m", k, "must be a finite number > 0")
+        t = self.activation_time_s
+        if t is not None and not (math.isfinite(t) and t > 0):
+            raise ParameterError("activation_time_s", t, "must be a finite number > 0")
+        if self.layout == "no_link" and (k is not None or t is not None):
+            raise ParameterError(
+                "layout", self.layout, "has no link to set a stiffness or time for"
+            )
+        if not (math.isfinite(self.friction_coefficient) and self.friction_coefficient > 0):
+            raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
+        if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
+            raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
+        r = self.free_squat_knee_range_rad
+        if r is not None and not (
+            len(r) == 2 and all(math.isfinite(x) for x in r) and 0 <= r[0] < r[1]
+        ):
+            raise ParameterError("free_squat_knee_range_rad", r, "need 0 <= min < max")
+
+    @property
+    def nodes_per_phase(self) -> int:
+        """Intervals in each phase of this layout."""
+        return int(round(self.nodes * 3 / len(self.phases)))
+
+    @property
+    def phases(self) -> tuple[tuple[Contact, bool], ...]:
+        """(contact, link engaged) per phase."""
+        return LAYOUTS[self.layout]
+
+
+
+@dataclass(frozen=True)
+class FreeSquatStart:
+    """The start posture as a decision variable (the jump's first transition, optional).
+
+    At rest, the knee within ``knee_range_rad`` [rad], a posture the actuators can hold (the
+    gravity torques within the stall torques, zero where a joint has no actuator) and the COM
+    over the foot.
+    """
+
+    knee_range_rad: tuple[float, float]
+    lib: PhaseLibrary
+    lines: tuple
+
+    def add_rows(self, nlp: NlpBuilder, prev: PhaseVars | None, ph: PhaseVars) -> None:
+        """The rows of the free start."""
+        n, X, leg = ph.n, ph.X, self.lib.leg
+        mask, tau_cap = self.lines[0], self.lines[1]
+        q0, klo_khi = X[:n, 0], self.knee_range_rad
+        nlp.add_g(X[n:, 0], 0.0, 0.0)  # at rest
+        nlp.add_g(q0[1], klo_khi[0], klo_khi[1])  # knee bent within the range
+        (tau_g,) = nlp.call(
+            self.lib.sym[Contact.FLAT_FOOT].rnea, 1, q0, ca.DM.zeros(n), ca.DM.zeros(n)
+        )
+        nlp.add_g(tau_g, np.where(mask, -tau_cap, 0.0), np.where(mask, tau_cap, 0.0))
+        (com0,) = nlp.call(self.lib.sym[Contact.FLIGHT].com, 1, ca.vertcat(ca.DM.zeros(3), q0))
+        nlp.add_g(com0[0], float(leg.heel_in_foot[0]), 0.0)
+
+
+class JumpOcp:
+    """Builds the NLP of one setting; ``solve(guess)`` runs IPOPT.
+
+    Args:
+        leg: Leg model carrying the actuators' armature.
+        settings: Problem settings.
+        compiled: Generate C code for the NLP and compile it (the first build of a problem
+            takes minutes; later builds load the cached library and solve several times
+            faster).
+        cache_dir: Where compiled problems are kept (default
+            :func:`~jumpctl.ocp.compiled.default_cache_dir`).
+    """
+
+    def __init__(
+        self,
+        leg: LegModel,
+        settings: JumpOcpSettings,
+        compiled: bool = False,
+        cache_dir: str | Path | None = None,
+    ) -> None:
+        t0 = time.perf_counter()
+        self.leg, self.s = leg, settings
+        self.lib = PhaseLibrary(
+            leg, settings.actuators, settings.damping_N_s_per_m, settings.flight_stop_fraction
+        )
+        self.transcription = make_transcription(settings.transcription, settings.substeps)
+        self.compiled = compiled
+        self.cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
+        self.q_squat = squat_posture(leg, settings.squat)
+        self._build()
+        self.build_time_s = time.perf_counter() - t0
+
+    def programme(self, lines) -> list[tuple[object, Phase]]:
+        """The jump as (transition, phase) pairs: the squat start, then continuity."""
+        s = self.s
+        N = s.nodes_per_phase
+        if s.free_squat_knee_range_rad is not None:
+            start = FreeSquatStart(s.free_squat_knee_range_rad, self.lib, lines)
+        else:
+            start = FixedStart(np.concatenate([self.q_squat, np.zeros(3)]))
+        return [
+            (start if p == 0 else Continuity(), Phase(c, N, link_on, s.phase_duration_bounds_s))
+            for p, (c, link_on) in enumerate(s.phases)
+        ]
+
+    # ------------------------------------------------------------ the NLP
+    def _build(self) -> None:
+        s, leg, lib, tr = self.s, self.leg, self.lib, self.transcription
+        nlp = NlpBuilder()
+        self.k_var = None
+        if s.layout != "no_link":
+            if s.stiffness_N_per_m is None:
+                self.k_var = k = ca.MX.sym("k")
+                nlp.add_w(k, s.stiffness_bounds_N_per_m[0], s.stiffness_bounds_N_per_m[1])
+            else:
+                k = ca.MX(s.stiffness_N_per_m)
+        else:
+            k = ca.MX(0.0)
+        # the link's rest length |BC| at activation: a variable, tied to the first link node
+        self.L0_index = None
+        if s.layout != "no_link":
+            L0_var = ca.MX.sym("L0")
+            self.L0_index = nlp.add_w(L0_var, 0.0, np.inf)
+        lines = actuator_lines(s.actuators)
+        mask, _, _, c0, c1 = lines
+        span = -float(leg.heel_in_foot[0])
+        mu = s.friction_coefficient
+        L0 = ca.MX(0.0)
+        durations = []
+        t_before_link = None
+        obj_reg = 0
+        prev = None
+        self.phases: list[PhaseVars] = []
+        programme = self.programme(lines)
+        for p, (transition, phase) in enumerate(programme):
+            ph = add_phase(nlp, leg, tr, p, phase, lines, s.max_interval_s)
+            self.phases.append(ph)
+            c, n, nb, N, X, U = ph.contact, ph.n, ph.nb, ph.N, ph.X, ph.U
+            durations.append(ph.T)
+            if ph.link and t_before_link is None:
+                t_before_link = sum(durations[:-1], ca.MX(0.0))
+                L0 = L0_var
+                (length0,) = nlp.call(lib.length(c), 1, X[:, 0])
+                nlp.add_g(L0_var - length0, 0.0, 0.0)
+            transition.add_rows(nlp, prev, ph)
+            tr.add_dynamics(nlp, lib, ph, k, L0)
+            # path rows at nodes 0..N-1 with their interval's torque, and at node N of the
+            # last phase with the last torque (take-off)
+            last = p == len(programme) - 1
+            Xc, (wr, L, Tn, com, vcom) = tr.node_values(
+                nlp, lib, ph, "nodes" if last else "start", k, L0
+            )
+            fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
+            rows = contact_rows(fx, fz, mu)
+            # trunk within its range (no jack-knife swing), no countermovement (a squat jump)
+            pitch_row = ca.DM(leg.trunk_pitch_row[c]).T
+            trunk = pitch_row @ Xc[:n, :]
+            rows += [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
+            if not s.allow_countermovement:
+                rows += [vcom[2, :]]
+            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
+                rows += cop_rows(my, fz, span, s.cop_margin_m)
+            if ph.link:
+                rows += taut_rows(L, Tn, L0)
+            G = ca.vertcat(*rows)
+            if last:
+                G = G[:, :-1]  # the take-off node is constrained below
+            nlp.add_g(G, 0.0, np.inf)
+            if ph.link and last:  # taut at take-off as well
+                nlp.add_g(ca.vertcat(*taut_rows(L[-1], Tn[-1], L0)), 0.0, np.inf)
+            tr.add_interval_rows(nlp, lib, ph, k, L0)
+            for row in torque_speed_rows(X, U, n, nb, mask, c0, c1):
+                nlp.add_g(row, -np.inf, 0.0)
+            if N > 1:
+                obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+            if last:
+                (mom,) = nlp.call(lib.momentum(c), 1, X[:, N])
+                nlp.add_g(fz[-1], 0.0, 0.0)
+                nlp.add_g(vcom[0, -1], 0.0, 0.0)
+                nlp.add_g(mom, -s.max_angular_momentum, s.max_angular_momentum)
+                # the joints must be able to stop in flight before their extension limits
+                (margin,) = nlp.call(lib.stop_margin(c), 1, X[:, N])
+                nlp.add_g(margin, 0.0, np.inf)
+                (apex,) = nlp.call(lib.apex(c), 1, X[:, N])
+                apex_direct = lib.apex(c)(X[:, N])
+            prev = ph
+        if s.activation_time_s is not None:
+            nlp.add_g(t_before_link, s.activation_time_s, s.activation_time_s)
+        f = -apex + s.torque_rate_weight * obj_reg
+        # exact derivatives assembled from each function's own (see jumpctl.ocp.structured)
+        wv, self.nlp, self.derivatives = nlp.finalize(f)
+        self.w = wv
+        self.lbw, self.ubw, self.lbg, self.ubg = nlp.bounds()
+        self.apex_fn = ca.Function("apex", [wv], [apex_direct])
+        self.t_before_link = (
+            ca.Function("t_act", [wv], [t_before_link]) if t_before_link is not None else None
+        )
+        ipopt = ipopt_options(s.max_iter, s.ipopt_options)
+        opts = {"ipopt": ipopt, "print_time": False, "expand": s.expand, **self.derivatives}
+        if self.compiled:
+            opts.pop("expand", None)
+            key = cache_key(repr(self.s), self.leg.urdf_path.read_text())
+            lib_path = compiled_library(
+                self.nlp, self.derivatives, opts, self.cache_dir / f"jump_{key}.so"
+            )
+            # the library holds the generated nlp_jac_g / nlp_hess_l; do not override them
+            # with the interpreted functions
+            for name in self.derivatives:
+                opts.pop(name)
+            self.solver = ca.nlpsol("jump", "ipopt", str(lib_path), opts)
+        else:
+            self.solver = ca.nlpsol("jump", "ipopt", self.nlp, opts)
+
+    # ------------------------------------------------------------ guesses
+    @cached_property
+    def n_w(self) -> int:
+        """Number of decision variables."""
+        return int(self.w.numel())
+
+    def guess_from_trajectory(
+        self,
+        t: np.ndarray,
+        q6: np.ndarray,
+        v6: np.ndarray,
+        tau: np.ndarray,
+        phase_times: list[float],
+        stiffness: float | None = None,
+    ) -> np.ndarray:
+        """Decision vector interpolated from a trajectory (e.g. a simulated jump).
+
+        Args:
+            t: Times [s].
+            q6: Air-coordinate configurations per sample.
+            v6: Air-coordinate velocities per sample.
+            tau: Torques (ankle, knee, hip) per sample [N·m].
+            phase_times: Duration of each phase [s] (sums to the take-off time).
+            stiffness: Initial stiffness if it is a decision variable.
+        """
+        s = self.s
+        x = np.zeros(self.n_w)
+        if self.k_var is not None:
+            lo, hi = s.stiffness_bounds_N_per_m
+            x[0] = np.clip(stiffness if stiffness is not None else math.sqrt(lo * hi), lo, hi)
+        t_start = 0.0
+        for ph, T in zip(self.phases, phase_times, strict=True):
+            n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
+            tn = t_start + np.linspace(0.0, T, N + 1)
+            qn = np.array([np.interp(tn, t, q6[:, 3 - nb + i]) for i in range(n)])
+            vn = np.array([np.interp(tn, t, v6[:, 3 - nb + i]) for i in range(n)])
+            if nb == 1:
+                qn[0] = np.maximum(qn[0], 0.0)
+            X = np.vstack([qn, vn])
+            tm = 0.5 * (tn[:-1] + tn[1:])
+            U = np.array([np.interp(tm, t, tau[:, j]) for j in range(3)])
+            if ph.link and self.L0_index is not None and x[self.L0_index] == 0.0:
+                x[self.L0_index] = float(self.lib.length(c)(X[:, 0]))  # |BC| at activation
+            ph.pack(x, T, X, U, self.transcription.guess_variables(self.leg, ph, X, U))
+            t_start += T
+        return np.clip(x, self.lbw, self.ubw)
+
+    # ------------------------------------------------------------ solve
+    def solve(self, x0: np.ndarray) -> OcpSolution:
+        """Run IPOPT from ``x0``; returns the solution (also when IPOPT fails)."""
+        t0 = time.perf_counter()
+        res = self.solver(x0=x0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        solve_time = time.perf_counter() - t0
+        stats = self.solver.stats()
+        xs = np.asarray(res["x"]).ravel()
+        return self._unpack(xs, stats, solve_time)
+
+    def _unpack(self, xs: np.ndarray, stats: dict, solve_time: float) -> OcpSolution:
+        s = self.s
+        ts, q6s, v6s, taus, phs, cons = [], [], [], [], [], []
+        t_start = 0.0
+        durations = []
+        for p, ph in enumerate(self.phases):
+            n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
+            T, X, U, _ = ph.unpack(xs)
+            durations.append(T)
+            tn = t_start + np.linspace(0.0, T, N + 1)
+            first = 0 if p == 0 else 1
+            for i in range(first, N + 1):
+                q6 = np.zeros(6)
+                v6 = np.zeros(6)
+                q6[3 - nb :] = X[i, :n]
+                v6[3 - nb :] = X[i, n:]
+                ts.append(tn[i])
+                q6s.append(q6)
+                v6s.append(v6)
+                cons.append(int(c))
+            taus += list(U)
+            phs += [p] * N
+            t_start += T
+        k = None
+        if s.layout != "no_link":
+            k = float(xs[0]) if self.k_var is not None else float(s.stiffness_N_per_m)
+        t_act = float(self.t_before_link(xs)) if self.t_before_link is not None else None
+        return OcpSolution(
+            settings=s,
+            success=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "unknown")),
+            iterations=int(stats.get("iter_count", -1)),
+            build_time_s=self.build_time_s,
+            solve_time_s=solve_time,
+            apex_m=float(self.apex_fn(xs)),
+            stiffness_N_per_m=k,
+            activation_time_s=t_act,
+            durations_s=durations,
+            t=np.array(ts),
+            q6=np.array(q6s),
+            v6=np.array(v6s),
+            tau=np.array(taus),
+            phase_of_interval=np.array(phs),
+            contact_of_node=np.array(cons),
+            x=xs,
+        )

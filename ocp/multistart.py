@@ -1,0 +1,246 @@
+"""Multi-start solution of the optimal jump: phase layouts × initial guesses, in parallel.
+
+The problem is strongly multi-modal: where the link engages (while flat-footed or after heel-off)
+and the initial guess can move the optimum by tens of per cent. :func:`solve_jump` therefore
+solves every layout from several guesses (the controller-based simulation of the same robot,
+time-scaled), keeps the best feasible optimum and reports the spread. Work is spread over a
+``concurrent.futures`` executor (a process pool by default; pass your own, e.g. a Dask or Ray
+executor, to run elsewhere).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+
+from jumpctl.exceptions import OcpError, ParameterError
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import squat_posture
+from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
+from jumpctl.ocp.replay import dynamics_gaps
+from jumpctl.ocp.solution import OcpSolution
+from jumpctl.sim.robot import SimulationConfig, simulate
+
+__all__ = [
+    "OcpError",
+    "Candidate",
+    "SerialExecutor",
+    "solve_jump",
+    "check_feasible_start",
+    "initial_guess_times",
+]
+
+
+class SerialExecutor(Executor):
+    """A ``concurrent.futures`` executor that runs each task at once in this process."""
+
+    def submit(self, fn, /, *args, **kwargs):  # noqa: D102
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # handed to the caller through the future
+            fut.set_exception(exc)
+        return fut
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One start: a layout, a time scale of the guess and an initial stiffness."""
+
+    layout: str
+    time_scale: float
+    stiffness_guess: float | None = None
+
+
+def check_feasible_start(leg: LegModel, settings: JumpOcpSettings) -> None:
+    """Raise a plain :class:`ParameterError` if the motors cannot even hold the squat."""
+    q = squat_posture(leg, settings.squat)
+    m, d = leg.models[Contact.FLAT_FOOT], leg.datas[Contact.FLAT_FOOT]
+    need = pin.computeGeneralizedGravity(m, d, q)
+    for j, name in enumerate(("ankle", "knee", "hip")):
+        a = settings.actuators.joints[name]
+        cap = a.stall_torque_Nm if a is not None else 0.0
+        if abs(need[j]) > cap + 1e-9 and not (a is None and name == "ankle"):
+            raise ParameterError(
+                f"torque limit at the {name}",
+                round(cap, 3),
+                f"cannot hold the squat, which needs {abs(need[j]):.2f} N m: the robot cannot "
+                "be lifted with these actuators",
+            )
+
+
+def initial_guess_times(
+    layout: str, heel_off_s: float, takeoff_s: float, scale: float
+) -> list[float]:
+    """Phase durations of a guess from a simulated jump's heel-off and take-off times."""
+    th = max(heel_off_s, 0.02)
+    tt = max(takeoff_s, th + 0.02)
+    base = {
+        "no_link": [th, 0.5 * (tt - th), 0.5 * (tt - th)],
+        "flat": [0.5 * th, 0.5 * th, tt - th],
+        "toe": [th, 0.5 * (tt - th), 0.5 * (tt - th)],
+    }[layout]
+    return [scale * x for x in base]
+
+
+def _guess_source(settings: JumpOcpSettings, leg: LegModel):
+    """A simulated jump of the same robot (controller of jumpctl.simulate), or None."""
+    cfg = SimulationConfig(
+        link=None,
+        actuators=settings.actuators,
+        squat=settings.squat,
+        friction_coefficient=settings.friction_coefficient,
+        urdf_path=settings.urdf_path,
+    )
+    try:
+        r = simulate(cfg, leg)
+    except ParameterError:
+        return None
+    s = r.summary
+    if not s["took_off"]:
+        return None
+    return r.arrays, s["heel_off_time_s"] or 0.4 * s["takeoff_time_s"], s["takeoff_time_s"]
+
+
+def _static_guess(leg: LegModel, settings: JumpOcpSettings):
+    q = squat_posture(leg, settings.squat)
+    tau = pin.computeGeneralizedGravity(
+        leg.models[Contact.FLAT_FOOT], leg.datas[Contact.FLAT_FOOT], q
+    )
+    t = np.linspace(0.0, 0.3, 31)
+    q6 = np.tile(np.concatenate([np.zeros(3), q]), (t.size, 1))
+    return {"t": t, "q": q6, "v": np.zeros_like(q6), "tau": np.tile(tau, (t.size, 1))}, 0.15, 0.3
+
+
+def _starts(base: JumpOcpSettings, layout: str, scales, stiffness_guesses) -> list[tuple]:
+    """(time scale, stiffness guess) of every start of a layout."""
+    if layout == "no_link" or base.stiffness_N_per_m is not None:
+        return [(s, base.stiffness_N_per_m) for s in scales]
+    return [(s, k) for s in scales for k in stiffness_guesses]
+
+
+def _solve_layout(
+    base: JumpOcpSettings,
+    layout: str,
+    scales: tuple[float, ...],
+    stiffness_guesses: tuple[float, ...] = (10000.0,),
+    compiled: bool = False,
+):
+    """Build one layout's NLP once and solve it from every guess (runs in a worker process)."""
+    leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
+    settings = replace(base, layout=layout)
+    if layout == "no_link":
+        settings = replace(settings, stiffness_N_per_m=None, activation_time_s=None)
+    arrays, th, tt = _guess_source(settings, leg) or _static_guess(leg, settings)
+    ocp = JumpOcp(leg, settings, compiled=compiled)
+    lo, hi = settings.phase_duration_bounds_s
+    out = []
+    for scale, k_guess in _starts(base, layout, scales, stiffness_guesses):
+        times = [float(np.clip(x, lo, hi)) for x in initial_guess_times(layout, th, tt, scale)]
+        if settings.activation_time_s is not None:  # put the boundary where it must be
+            n_before = 1 if layout == "flat" else 2
+            total = sum(times)
+            times[n_before - 1] = max(settings.activation_time_s - sum(times[: n_before - 1]), lo)
+            times[-1] = max(total - sum(times[:-1]), lo)
+        x0 = ocp.guess_from_trajectory(
+            arrays["t"],
+            arrays["q"],
+            arrays["v"],
+            arrays["tau"],
+            times,
+            stiffness=k_guess or 10000.0,
+        )
+        out.append(ocp.solve(x0))
+    return out
+
+
+def solve_jump(
+    base: JumpOcpSettings,
+    layouts: tuple[str, ...],
+    time_scales: tuple[float, ...] = (1.0, 0.8),
+    executor: Executor | None = None,
+    workers: int | None = None,
+    stiffness_guesses: tuple[float, ...] = (2000.0, 20000.0),
+    max_dynamics_gap: float = 0.1,
+    compiled: bool = False,
+) -> tuple[OcpSolution, list[dict]]:
+    """Solve every (layout, guess) start and return the best optimum and the whole table.
+
+    Args:
+        base: Settings shared by all starts (the layout is overridden per start).
+        layouts: Phase layouts to try.
+        time_scales: Time scalings of the simulated-jump guess.
+        executor: A ``concurrent.futures`` executor; default a process pool of ``workers``.
+        workers: Worker processes for the default pool (default: all cores).
+        stiffness_guesses: Initial stiffnesses tried when the stiffness is free [N/m].
+        max_dynamics_gap: A converged start counts only if re-integrating its intervals with
+            Pinocchio moves no state by more than this (rad, rad/s mixed).
+        compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
+
+    Raises:
+        OcpError: no start converged (carries the best iterate).
+    """
+    leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
+    check_feasible_start(leg, base)
+    if not layouts:
+        raise ParameterError("layouts", layouts, "need at least one phase layout")
+    unknown = [lay for lay in layouts if lay not in LAYOUTS]
+    if unknown:
+        raise ParameterError("layouts", unknown, f"must be among {sorted(LAYOUTS)}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ParameterError("workers", workers, "must be an integer >= 1")
+    for ts in time_scales:
+        if not (math.isfinite(ts) and ts > 0):
+            raise ParameterError("time_scales", time_scales, "must be positive")
+    cands = [
+        Candidate(lay, ts, k)
+        for lay in layouts
+        for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
+    ]
+    own = executor is None
+    if own:
+        n = workers or os.cpu_count() or 1
+        executor = ProcessPoolExecutor(max_workers=min(n, len(layouts)))
+    try:
+        futures = [
+            executor.submit(
+                _solve_layout, base, lay, tuple(time_scales), tuple(stiffness_guesses), compiled
+            )
+            for lay in layouts
+        ]
+        sols = [sol for f in futures for sol in f.result()]
+    finally:
+        if own:
+            executor.shutdown()
+    standing = leg.standing_com_height_m
+    table = [
+        {
+            "layout": c.layout,
+            "time_scale": c.time_scale,
+            "stiffness_guess_N_per_m": c.stiffness_guess,
+            "status": s.status,
+            "success": s.success,
+            "iterations": s.iterations,
+            "solve_time_s": s.solve_time_s,
+            "jump_height_m": s.apex_m - standing,
+            "stiffness_N_per_m": s.stiffness_N_per_m,
+            "activation_time_s": s.activation_time_s,
+        }
+        for c, s in zip(cands, sols, strict=True)
+    ]
+    # an optimum is only kept if its intervals agree with Pinocchio's integration
+    gaps = [dynamics_gaps(leg, s) for s in sols]
+    for row, gap in zip(table, gaps, strict=True):
+        row["dynamics_gap"] = gap
+        row["valid"] = bool(row["success"] and gap <= max_dynamics_gap)
+    ok = [i for i, s in enumerate(sols) if table[i]["valid"]]
+    if not ok:
+        best = max(range(len(sols)), key=lambda i: sols[i].apex_m)
+        raise OcpError(sols[best])
+    best = max(ok, key=lambda i: (round(sols[i].apex_m, 9), -i))
+    return sols[best], table

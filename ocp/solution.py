@@ -1,0 +1,102 @@
+"""The results of the programmes: an optimal jump and an optimal landing."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from jumpctl.ocp.jump import JumpOcpSettings
+    from jumpctl.ocp.landing import LandingSettings
+
+__all__ = ["OcpSolution", "LandingSolution"]
+
+
+@dataclass
+class OcpSolution:
+    """Result of one solve.
+
+    Attributes:
+        settings: The problem's settings.
+        success: IPOPT reported success.
+        status: IPOPT's return status string.
+        iterations: IPOPT iterations.
+        build_time_s: Time to build the NLP [s].
+        solve_time_s: Time in IPOPT [s].
+        apex_m: Ballistic COM apex after take-off [m] (objective, without the regularisation).
+        stiffness_N_per_m: Link stiffness (None without link).
+        activation_time_s: Start of the first link phase [s] (None without link).
+        durations_s: Phase durations [s].
+        t: Node times [s] (all phases, boundaries once).
+        q6: Node configurations in air coordinates (toe x, toe z, pitch, ankle, knee, hip).
+        v6: Node velocities in air coordinates.
+        tau: Interval torques (n_nodes − 1) × 3 [N·m] (interval i starts at node i).
+        phase_of_interval: Phase index of every interval.
+        contact_of_node: Contact code of every node.
+        x: Raw decision vector (for warm starts).
+    """
+
+    settings: JumpOcpSettings
+    success: bool
+    status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    apex_m: float
+    stiffness_N_per_m: float | None
+    activation_time_s: float | None
+    durations_s: list[float]
+    t: np.ndarray
+    q6: np.ndarray
+    v6: np.ndarray
+    tau: np.ndarray
+    phase_of_interval: np.ndarray
+    contact_of_node: np.ndarray
+    x: np.ndarray
+
+
+@dataclass
+class LandingSolution:
+    """Result of one landing solve.
+
+    Attributes:
+        settings: The problem's settings.
+        success: IPOPT reported success.
+        status: IPOPT's return status string.
+        iterations: IPOPT iterations.
+        build_time_s: Time to build the NLP [s].
+        solve_time_s: Time in IPOPT [s].
+        peak_force_N: Largest vertical ground force between the impacts [N] (from the
+            solution's accelerations by Pinocchio's RNEA).
+        rated_peak_N: The peak-force objective: the largest of that force and the impulses
+            over ``impact_duration_s`` [N] (None with the effort objective).
+        effort_N2m2s: Σ |τ|² Δt [N²·m²·s].
+        touchdown_impulse_Ns: Toe impulse (x, z) at touchdown [N·s].
+        heel_impulse_Nms: Generalised impulse on the foot pitch at the heel strike [N·m·s].
+        durations_s: Phase durations [s].
+        t: Node times [s] per phase (list of arrays, N+1 each; boundaries repeated).
+        q6: Air configurations per phase (list of (N+1) × 6).
+        v6: Air velocities per phase (after the impact at a phase's first node).
+        tau: Interval torques per phase (list of N × 3) [N·m].
+        x: Raw decision vector.
+    """
+
+    settings: LandingSettings
+    success: bool
+    status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+    peak_force_N: float
+    rated_peak_N: float | None
+    effort_N2m2s: float
+    touchdown_impulse_Ns: np.ndarray
+    heel_impulse_Nms: float
+    durations_s: list[float]
+    t: list[np.ndarray]
+    q6: list[np.ndarray]
+    v6: list[np.ndarray]
+    tau: list[np.ndarray]
+    x: np.ndarray
