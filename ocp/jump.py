@@ -50,11 +50,6 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-
-from jumpctl.exceptions import ParameterError
-from jumpctl.model.actuators import ActuatorSet
-from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.posture import SquatSpec, squat_posture
 from jumpctl.ocp.compiled import cache_key, compiled_library, default_cache_dir
 from jumpctl.ocp.library import PhaseLibrary
 from jumpctl.ocp.phases import (
@@ -69,6 +64,11 @@ from jumpctl.ocp.phases import (
 from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, taut_rows, torque_speed_rows
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS, make_transcription
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.actuators import ActuatorSet
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import SquatSpec, squat_posture
 
 __all__ = [
     "JumpOcpSettings",
@@ -91,7 +91,6 @@ LAYOUTS: dict[str, tuple[tuple[Contact, bool], ...]] = {
     "flat": ((Contact.FLAT_FOOT, False), (Contact.FLAT_FOOT, True), (Contact.TOE_PIVOT, True)),
     "toe": ((Contact.FLAT_FOOT, False), (Contact.TOE_PIVOT, False), (Contact.TOE_PIVOT, True)),
 }
-
 
 
 @dataclass(frozen=True)
@@ -216,7 +215,6 @@ class JumpOcpSettings:
     def phases(self) -> tuple[tuple[Contact, bool], ...]:
         """(contact, link engaged) per phase."""
         return LAYOUTS[self.layout]
-
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 The chapter models the touchdown impact but stops there.
 
 Phases, each with its own free duration and Hermite–Simpson collocation on inverse dynamics
-(the jump's pieces of :mod:`jumpctl.ocp.phases`; no biarticular link — the wire is released at take-off):
+(the jump's pieces of :mod:`jumpctl.ocp.phases`; no biarticular link — the wire is released
+at take-off):
 
 1. **flight** (6-DOF air model): the leg may reposition its joints before touchdown (angular
    momentum about the COM is conserved by the dynamics); ends when the toe reaches the ground
@@ -40,12 +41,6 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-
-from jumpctl.exceptions import ParameterError
-from jumpctl.model.actuators import ActuatorSet, default_actuators
-from jumpctl.model.dynamics import ground_wrench
-from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.posture import SquatSpec, squat_posture
 from jumpctl.ocp.library import PhaseLibrary, impact_functions
 from jumpctl.ocp.phases import (
     FixedStart,
@@ -60,6 +55,12 @@ from jumpctl.ocp.replay import PhaseClock, landing_reference, replay_landing
 from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, torque_speed_rows, trunk_pitch
 from jumpctl.ocp.solution import LandingSolution
 from jumpctl.ocp.transcription import HermiteSimpson
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.actuators import ActuatorSet, default_actuators
+from jumpctl.model.dynamics import ground_wrench
+from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.posture import SquatSpec, squat_posture
 
 __all__ = [
     "LandingSettings",

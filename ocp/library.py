@@ -14,11 +14,11 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from jumpctl.ocp.symbolic import SymbolicModel
 
 from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.dynamics import joint_stop_deceleration
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.ocp.symbolic import SymbolicModel
 
 __all__ = ["PhaseLibrary", "impact_functions"]
 
@@ -66,7 +66,7 @@ class PhaseLibrary:
 
     # ------------------------------------------------------------ link
     def link(self, c: Contact) -> ca.Function:
-        """(L, T, Q) = link(q, v, k, L0): length, tension and generalised force (taut branch)."""
+        """The link function ``(q, v, k, L0) -> (L, T, Q)``: length, tension, generalised force."""
 
         def build():
             n = self.leg.models[c].nv

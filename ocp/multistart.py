@@ -17,13 +17,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
+from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
+from jumpctl.ocp.replay import dynamics_gaps
+from jumpctl.ocp.solution import OcpSolution
 
 from jumpctl.exceptions import OcpError, ParameterError
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.posture import squat_posture
-from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
-from jumpctl.ocp.replay import dynamics_gaps
-from jumpctl.ocp.solution import OcpSolution
 from jumpctl.sim.robot import SimulationConfig, simulate
 
 __all__ = [

@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-
-from jumpctl.model.leg import Contact, LegModel
 from jumpctl.ocp.rows import state_bounds, torque_bounds
 from jumpctl.ocp.structured import StructuredNlp
+
+from jumpctl.model.leg import Contact, LegModel
 
 __all__ = [
     "Phase",

@@ -12,11 +12,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from jumpctl.ocp.solution import LandingSolution, OcpSolution
 
 from jumpctl.control import TrajectoryTracker
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation, LinkParams
-from jumpctl.ocp.solution import LandingSolution, OcpSolution
 from jumpctl.sim.landing import LandingConfig, simulate_landing
 from jumpctl.sim.plant import Plant
 from jumpctl.sim.robot import SimulationConfig, SimulationResult, simulate_with_controller

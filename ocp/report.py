@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from jumpctl.ocp.solution import OcpSolution
+from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
 from jumpctl.io.results import write_npz_atomic, write_result
 from jumpctl.model.dynamics import com_state
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.ocp.solution import OcpSolution
-from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
 __all__ = ["solution_summary", "write_solution"]
 

@@ -69,8 +69,8 @@ def state_bounds(leg: LegModel, contact: Contact, vmax: np.ndarray):
     """Bounds of one node's state (q, v) in a contact's coordinates.
 
     Joints within their limits and speeds within ``vmax`` [rad/s]; on the toe the foot pitch
-    within [0, :data:`BASE_PITCH_LIMIT_RAD`]; in flight the toe's height ≥ 0 and the base pitch within
-    ±:data:`BASE_PITCH_LIMIT_RAD`; every base speed within ±:data:`BASE_SPEED_LIMIT`.
+    within [0, :data:`BASE_PITCH_LIMIT_RAD`]; in flight the toe's height ≥ 0 and the base
+    pitch within ±:data:`BASE_PITCH_LIMIT_RAD`; every base speed within ±:data:`BASE_SPEED_LIMIT`.
 
     Returns:
         (lo, hi), each of length 2 n.

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from jumpctl.exceptions import OcpError
 from jumpctl.ocp.multistart import (
     Candidate,
     SerialExecutor,
@@ -10,6 +9,8 @@ from jumpctl.ocp.multistart import (
     initial_guess_times,
     solve_jump,
 )
+
+from jumpctl.exceptions import OcpError
 
 __all__ = [
     "OcpError",

@@ -198,8 +198,7 @@ class HermiteSimpson:
             nlp.add_g(taut, 0.0, np.inf)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
-        """(states, [wrench, L, T, com, vcom]) at the points ``at``, each with its own
-        acceleration."""
+        """(states, [wrench, L, T, com, vcom]) at the points ``at``, with their accelerations."""
         N, n, X, A = ph.N, ph.n, ph.X, ph.A
         if at == "end":
             Xc, Ac = X[:, 1:], A[2 * n :, :]
@@ -310,8 +309,7 @@ class MultipleShooting:
         nlp.add_g(Xn - X[:, 1:], 0.0, 0.0)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
-        """(states, [wrench, L, T, com, vcom]) at the points ``at`` under each interval's
-        torque."""
+        """(states, [wrench, L, T, com, vcom]) at the points ``at`` under the interval torques."""
         N, X, U = ph.N, ph.X, ph.U
         if at == "end":
             Xc, Uc = X[:, 1:], U

@@ -322,80 +322,47 @@ def _actuators_from_args(a: argparse.Namespace):
 
 
 def _solve(a: argparse.Namespace) -> int:
-    from jumpctl.model.leg import LegModel
-    from jumpctl.ocp.problem import JumpOcpSettings
+    from jumpctl.ocp.presets import jump_setup
     from jumpctl.ocp.replay import dynamics_gaps, replay
     from jumpctl.ocp.report import solution_summary, write_solution
     from jumpctl.ocp.solve import OcpError, solve_jump
 
     human = a.model == "human"
-    if a.nodes < 3:
-        raise ParameterError("--nodes", a.nodes, "must be >= 3")
-    urdf_path = None
+    subject = None
     if human:
-        from jumpctl.model.actuators import torque_limited
-        from jumpctl.model.human import HumanLink, HumanSubject, human_actuators
-        from jumpctl.sim.human import human_leg
+        from jumpctl.model.human import HumanSubject
 
-        if a.supply_voltage is not None:
-            raise ParameterError("--supply-voltage", a.supply_voltage, "has no meaning for a human")
-        subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
-        hleg = human_leg(subj)
-        urdf_path = str(hleg.urdf_path)
-        acts = human_actuators(subj)
-        for name in ("ankle", "knee", "hip"):
-            cap = a.ankle_torque_limit if name == "ankle" else None
-            cap = cap if cap is not None else a.torque_limit
-            if cap is not None:
-                acts = acts.with_joint(
-                    name, torque_limited(acts.joints[name], cap, "--torque-limit")
-                )
-        if a.no_ankle_motor:
-            acts = acts.with_joint("ankle", None)
-        k_lo = 5e4 if a.stiffness_min is None else a.stiffness_min
-        k_hi = 5e6 if a.stiffness_max is None else a.stiffness_max
-        damping = HumanLink().damping_N_s_per_m if a.damping is None else a.damping
-    else:
-        acts = _actuators_from_args(a)
-        k_lo = 500.0 if a.stiffness_min is None else a.stiffness_min
-        k_hi = 60000.0 if a.stiffness_max is None else a.stiffness_max
-        damping = LinkParams().damping_N_s_per_m if a.damping is None else a.damping
-    if a.no_link:
-        if a.stiffness is not None or a.activation_time is not None:
-            raise ParameterError(
-                "--no-link", True, "cannot be combined with --stiffness or --activation-time"
-            )
-        layouts = ("no_link",)
-    else:
-        layouts = (
-            ("no_link", "flat", "toe")
-            if a.stiffness is None and a.activation_time is None
-            else ("flat", "toe")
-        )
-    if a.layouts:
-        layouts = tuple(x.strip() for x in a.layouts.split(",") if x.strip())
-    base = JumpOcpSettings(
-        layout=layouts[0],
+        subject = HumanSubject(a.height_m, a.mass_kg, a.sex)
+    setup = jump_setup(
+        a.model,
+        subject=subject,
         nodes=a.nodes,
         transcription=a.transcription,
+        link=not a.no_link,
         stiffness_N_per_m=a.stiffness,
-        stiffness_bounds_N_per_m=(k_lo, k_hi),
-        damping_N_s_per_m=damping,
-        urdf_path=urdf_path,
+        stiffness_bounds_N_per_m=(a.stiffness_min, a.stiffness_max),
+        damping_N_s_per_m=a.damping,
+        activation_time_s=a.activation_time,
+        layouts=tuple(x.strip() for x in a.layouts.split(",") if x.strip()) if a.layouts else None,
         free_squat_knee_range_rad=(
             tuple(math.radians(x) for x in a.free_squat) if a.free_squat else None
         ),
-        activation_time_s=a.activation_time if layouts[0] != "no_link" else None,
-        actuators=acts,
+        torque_limit_Nm=a.torque_limit,
+        ankle_torque_limit_Nm=a.ankle_torque_limit,
+        ankle_motor=not a.no_ankle_motor,
+        supply_voltage_V=a.supply_voltage,
         friction_coefficient=a.friction,
         max_iter=a.max_iter,
     )
-    leg = LegModel(urdf_path, armature_kg_m2=acts.armature())
+    base, layouts, leg = setup.settings, setup.layouts, setup.leg
     failed = None
     try:
-        guesses = (3e5, 1e6) if human else (2000.0, 20000.0)
         sol, table = solve_jump(
-            base, layouts, workers=a.workers, compiled=a.compile, stiffness_guesses=guesses
+            base,
+            layouts,
+            workers=a.workers,
+            compiled=a.compile,
+            stiffness_guesses=setup.stiffness_guesses_N_per_m,
         )
     except OcpError as exc:
         failed, sol, table = exc, exc.solution, []
@@ -427,45 +394,31 @@ def _solve(a: argparse.Namespace) -> int:
 
 def _land(a: argparse.Namespace) -> int:
     from jumpctl.io.results import load_result, write_npz_atomic
-    from jumpctl.model.leg import LegModel
-    from jumpctl.ocp.landing import LandingSettings, land_jump, solution_arrays
+    from jumpctl.ocp.landing import land_jump, solution_arrays
+    from jumpctl.ocp.presets import landing_setup
 
     if a.lead_time <= 0:
         raise ParameterError("--lead-time", a.lead_time, "must be > 0 [s]")
     if a.impact_duration <= 0:
         raise ParameterError("--impact-duration", a.impact_duration, "must be > 0 [s]")
-    acts = default_actuators(torque_limit_Nm=a.torque_limit, supply_voltage_V=a.supply_voltage)
-    urdf = None
+    source = None
     if a.source is not None:
         summary, arrays = load_result(a.source)
-        model = summary.get("model")
-        if model == "human":
-            from jumpctl.model.human import torque_generators_from_summary
-
-            if a.torque_limit is not None or a.supply_voltage is not None:
-                raise ParameterError(
-                    "--torque-limit/--supply-voltage",
-                    "given",
-                    "apply to the robot's motors; a human result brings its own torque generators",
-                )
-            acts = torque_generators_from_summary(summary)
-            urdf = Path(a.source) / "human.urdf"
-            if not urdf.is_file():
-                raise ParameterError("--from", str(a.source), "has no human.urdf")
-        elif model != "biarticular_leg":
-            raise ParameterError("--from", str(a.source), f"is a '{model}' result")
-    else:
-        jump = simulate(SimulationConfig(actuators=acts, friction_coefficient=a.friction))
-        summary, arrays = jump.summary, jump.arrays
-    settings = LandingSettings(
-        actuators=acts,
+        source = (summary, a.source)
+    settings, leg, urdf = landing_setup(
+        source,
+        torque_limit_Nm=a.torque_limit,
+        supply_voltage_V=a.supply_voltage,
         friction_coefficient=a.friction,
         objective=a.objective,
         impact_duration_s=a.impact_duration,
         max_iter=a.max_iter,
-        urdf_path=str(urdf) if urdf else None,
     )
-    leg = LegModel(str(urdf) if urdf else None, armature_kg_m2=acts.armature())
+    if source is None:
+        jump = simulate(
+            SimulationConfig(actuators=settings.actuators, friction_coefficient=a.friction)
+        )
+        summary, arrays = jump.summary, jump.arrays
     out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)
     write_npz_atomic(Path(a.out) / "landing_solution.npz", solution_arrays(sol))
     if urdf is not None:  # the viewer draws a human result from its own URDF

@@ -14,7 +14,7 @@ from jumpctl.ocp.landing import (
     land_jump,
     landing_start,
 )
-from jumpctl.ocp.problem import JumpOcpSettings, PhaseLibrary
+from jumpctl.ocp.library import PhaseLibrary
 
 from jumpctl.cli.main import main
 from jumpctl.control import TrajectoryTracker
@@ -29,7 +29,7 @@ from jumpctl.sim.robot import SimulationConfig, simulate
 
 @pytest.fixture(scope="module")
 def lib(leg):
-    return PhaseLibrary(leg, JumpOcpSettings())
+    return PhaseLibrary(leg)
 
 
 def _air_state(rng):

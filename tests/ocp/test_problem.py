@@ -233,7 +233,7 @@ def test_takeoff_angular_momentum_matches_pinocchio(leg, rng):
     air = leg.models[Contact.FLIGHT]
     d = air.createData()
     for c in (Contact.FLAT_FOOT, Contact.TOE_PIVOT):
-        fn = ocp._phase_functions(c, True)["momentum"]
+        fn = ocp.lib.momentum(c)
         nb = leg.n_base(c)
         for _ in range(5):
             q = rng.uniform(-0.5, 0.5, 3 + nb)
@@ -314,7 +314,7 @@ def test_collocation_residuals_vanish_at_pinocchio_accelerations(leg, contact, r
     from jumpctl.sim.plant import Plant
 
     ocp = JumpOcp(leg, JumpOcpSettings(layout="toe", nodes=3))
-    col = ocp._phase_functions(contact, True)["colloc"]
+    col = ocp.transcription.interval_function(ocp.lib, contact, True)
     n, k, dt = leg.models[contact].nv, 8000.0, 0.01
     plant = Plant(leg, LinkParams(k, ocp.s.damping_N_s_per_m))
     for _ in range(5):
