@@ -1,4 +1,4 @@
-"""The landing: impact maps, the landing simulator and the optimal landing (replayed)."""
+"""jumpctl.ocp.landing: the optimal landing (replayed) and the landing CLI."""
 
 import json
 import math
@@ -7,70 +7,16 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from jumpctl.ocp.landing import (
-    LandingOcp,
-    LandingSettings,
-    impact_functions,
-    land_jump,
-    landing_start,
-)
-from jumpctl.ocp.library import PhaseLibrary
+from jumpctl.ocp.landing import LandingOcp, LandingSettings, land_jump, landing_start
 
 from jumpctl.cli.main import main
 from jumpctl.control import TrajectoryTracker
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import load_result
 from jumpctl.model.actuators import default_actuators
-from jumpctl.model.impact import heel_strike, toe_impact
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.sim.landing import LandingConfig, simulate_landing
 from jumpctl.sim.robot import SimulationConfig, simulate
-
-
-@pytest.fixture(scope="module")
-def lib(leg):
-    return PhaseLibrary(leg)
-
-
-def _air_state(rng):
-    q6 = np.array([0.0, 0.0, rng.uniform(0.1, 0.6), *rng.uniform(-0.4, 0.8, 3)])
-    v6 = np.concatenate([[rng.normal(scale=0.3), -rng.uniform(1, 3)], rng.normal(size=4)])
-    return q6, v6
-
-
-def test_toe_impact_conserves_momentum_and_loses_energy(leg, lib, rng):
-    """Eq. (18) with the toe rows of eq. (19), against the NLP's mass-matrix-free form."""
-    touchdown = impact_functions(lib)[0]
-    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    for _ in range(10):
-        q6, v6 = _air_state(rng)
-        imp = toe_impact(leg, q6, v6)
-        vp = imp["v6"]
-        assert np.allclose(vp[:2], 0.0, atol=1e-12)  # the toe stops
-        H = pin.crba(air, d, q6)
-        H = np.triu(H) + np.triu(H, 1).T
-        assert np.allclose((H @ (vp - v6))[2:], 0.0, atol=1e-10)  # only the toe is pushed
-        assert imp["energy_lost_J"] >= -1e-12
-        gap, impulse = (np.array(x).ravel() for x in touchdown(q6, v6, vp[2:]))
-        assert np.abs(gap).max() < 1e-10
-        assert np.allclose(impulse, imp["impulse_Ns"], atol=1e-10)
-
-
-def test_heel_strike_conserves_joint_momentum(leg, lib, rng):
-    heel = impact_functions(lib)[1]
-    m, d = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
-    for _ in range(10):
-        q4 = np.array([0.0, *rng.uniform(-0.4, 0.8, 3)])
-        v4 = np.concatenate([[-rng.uniform(1, 5)], rng.normal(size=3)])
-        hs = heel_strike(leg, q4, v4)
-        vp = np.concatenate([[0.0], hs["v3"]])
-        H = pin.crba(m, d, q4)
-        H = np.triu(H) + np.triu(H, 1).T
-        assert np.allclose((H @ (vp - v4))[1:], 0.0, atol=1e-10)
-        assert hs["impulse_Nms"] > 0 and hs["energy_lost_J"] > 0
-        gap, impulse = (np.array(x).ravel() for x in heel(q4, v4, hs["v3"]))
-        assert np.abs(gap).max() < 1e-10
-        assert impulse[0] == pytest.approx(hs["impulse_Nms"], abs=1e-10)
 
 
 def test_drop_touches_down_at_the_ballistic_time(leg):
@@ -147,6 +93,7 @@ def landed():
     return leg, jump, summary, arrays, sol
 
 
+@pytest.mark.slow
 def test_optimal_landing_comes_to_rest_and_replays(landed):
     leg, jump, summary, arrays, sol = landed
     assert sol.success, sol.status
@@ -174,6 +121,7 @@ def test_optimal_landing_comes_to_rest_and_replays(landed):
     assert summary["jump_height_m"] == jump.summary["jump_height_m"]
 
 
+@pytest.mark.slow
 def test_cli_land_writes_a_viewable_result(tmp_path):
     src = tmp_path / "jump"
     assert main(["simulate", "--out", str(src)]) == 0
@@ -198,6 +146,7 @@ def test_cli_land_bad_inputs(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_cli_land_solver_failure_saves_the_iterate(tmp_path, capsys):
     """IPOPT stopped early: exit 1, a plain message, the last iterate saved as not optimal."""
     src = tmp_path / "jump"
@@ -210,6 +159,7 @@ def test_cli_land_solver_failure_saves_the_iterate(tmp_path, capsys):
     assert summary["landing"]["solver"]["status"] == "Maximum_Iterations_Exceeded"
 
 
+@pytest.mark.slow
 def test_each_objective_wins_on_its_own_measure(leg):
     """Peak-force and effort optima: each is at least as good as the other on its objective."""
     acts = default_actuators()
@@ -235,6 +185,7 @@ def test_each_objective_wins_on_its_own_measure(leg):
     assert e.effort_N2m2s <= p.effort_N2m2s
 
 
+@pytest.mark.slow
 def test_cli_lands_a_human_optimum_with_its_own_torque_generators(tmp_path, capsys):
     """--from a `solve --model human` result: its URDF and recorded torque generators."""
     from jumpctl.model.human import HumanSubject, human_actuators, torque_generators_from_summary

@@ -1,0 +1,224 @@
+"""jumpctl.ocp.jump: the optimal jump, checked against independent Pinocchio computations."""
+
+import numpy as np
+import pytest
+from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
+from jumpctl.ocp.multistart import initial_guess_times
+from jumpctl.ocp.replay import dynamics_gaps, replay
+
+
+@pytest.fixture(scope="module")
+def small_solution(leg):
+    from jumpctl.sim.robot import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s = sim.summary
+    # the default resolution: the replay's 1 kHz controller uses the torque-speed line more
+    # fully than the plan's 10 ms torque steps, so coarser plans replay higher (10 nodes: +3.1 %)
+    ocp = JumpOcp(leg, JumpOcpSettings(layout="no_link", nodes=15))
+    times = initial_guess_times("no_link", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    a = sim.arrays
+    sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times))
+    return ocp, sol, sim
+
+
+def test_optimum_beats_the_controller_and_replays(leg, small_solution):
+    ocp, sol, sim = small_solution
+    assert sol.success, sol.status
+    height = sol.apex_m - leg.standing_com_height_m
+    assert height >= sim.summary["jump_height_m"] - 1e-6  # started from it, never worse
+    assert dynamics_gaps(leg, sol) < 2e-2
+    r = replay(leg, sol)
+    assert r.summary["jump_height_m"] == pytest.approx(height, rel=0.03)
+    # actuator model respected by the optimum (torque-speed line at the interval ends)
+    acts = sol.settings.actuators
+    for i, tau in enumerate(sol.tau):
+        for v in (sol.v6[i, 3:], sol.v6[i + 1, 3:]):
+            lo, hi = acts.torque_limits(v)
+            assert np.all(tau <= hi + 1e-6) and np.all(tau >= lo - 1e-6)
+
+
+def test_same_inputs_same_result(leg, small_solution):
+    ocp, sol, sim = small_solution
+    s, a = sim.summary, sim.arrays
+    times = initial_guess_times("no_link", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    again = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times))
+    assert again.apex_m == sol.apex_m and again.iterations == sol.iterations
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    __import__("shutil").which("cc") is None and __import__("shutil").which("gcc") is None,
+    reason="needs a C compiler",
+)
+def test_compiled_problem_gives_the_interpreted_optimum(leg, tmp_path):
+    """--compile: generated C (NLP and assembled derivatives) reaches the same optimum."""
+    from jumpctl.sim.robot import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s, a = sim.summary, sim.arrays
+    times = initial_guess_times("toe", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    settings = JumpOcpSettings(layout="toe", nodes=4)
+    sols = []
+    for compiled in (False, True):
+        ocp = JumpOcp(leg, settings, compiled=compiled, cache_dir=tmp_path)
+        sols.append(ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times)))
+    assert list(tmp_path.glob("jump_*.so"))  # the library is cached
+    assert sols[1].success and sols[1].iterations == sols[0].iterations
+    assert sols[1].apex_m == pytest.approx(sols[0].apex_m, rel=1e-9)
+
+
+def _pinocchio_wrenches(leg, sol):
+    """Re-integrate every interval with pin.aba (own RK4) and recompute the ground wrench.
+
+    Returns (worst end-state gap, [(contact, interval, Fx, Fz, My)] at every interval start):
+    the wrench is the air model's root rows of pin.rnea at the start acceleration that
+    pin.aba gives under the interval's torque (with the link's generalised force when it is
+    engaged, computed from Pinocchio's frame Jacobians).
+    """
+    air, d_air = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
+    s = sol.settings
+    L0 = None
+    out, worst = [], 0.0
+    for i, tau in enumerate(sol.tau):
+        c, link_on = s.phases[int(sol.phase_of_interval[i])]
+        m, d = leg.models[c], leg.models[c].createData()
+        nb = leg.n_base(c)
+        q, v = sol.q6[i][3 - nb :].copy(), sol.v6[i][3 - nb :].copy()
+
+        def link_force(q, v, m=m, d=d, link_on=link_on):
+            if not link_on:
+                return np.zeros(m.nv)
+            pin.computeJointJacobians(m, d, q)
+            pin.framesForwardKinematics(m, d, q)
+            fb, fc = m.getFrameId("insertion_B"), m.getFrameId("insertion_C")
+            pb, pc = d.oMf[fb].translation, d.oMf[fc].translation
+            Jb = pin.getFrameJacobian(m, d, fb, pin.LOCAL_WORLD_ALIGNED)[:3]
+            Jc = pin.getFrameJacobian(m, d, fc, pin.LOCAL_WORLD_ALIGNED)[:3]
+            e = (pc - pb) / np.linalg.norm(pc - pb)
+            dL = e @ (Jc - Jb)
+            T = sol.stiffness_N_per_m * (np.linalg.norm(pc - pb) - L0) + s.damping_N_s_per_m * (
+                dL @ v
+            )
+            return -T * dL
+
+        if link_on and L0 is None:
+            pin.framesForwardKinematics(m, d, q)
+            L0 = np.linalg.norm(
+                d.oMf[m.getFrameId("insertion_C")].translation
+                - d.oMf[m.getFrameId("insertion_B")].translation
+            )
+        gen = np.concatenate([np.zeros(nb), tau])
+
+        def acc(q, v, gen=gen, m=m, d=d, lf=link_force):
+            return pin.aba(m, d, q, v, gen + lf(q, v))
+
+        a0 = acc(q, v)
+        q6 = np.concatenate([np.zeros(3 - nb), q])
+        v6 = np.concatenate([np.zeros(3 - nb), v])
+        a6 = np.concatenate([np.zeros(3 - nb), a0])
+        fx, fz, my = pin.rnea(air, d_air, q6, v6, a6)[:3]
+        out.append((c, i, fx, fz, my))
+        h = (sol.t[i + 1] - sol.t[i]) / 20
+        for _ in range(20):  # classical RK4 on pin.aba
+            k1q, k1v = v, acc(q, v)
+            k2q, k2v = v + h / 2 * k1v, acc(q + h / 2 * k1q, v + h / 2 * k1v)
+            k3q, k3v = v + h / 2 * k2v, acc(q + h / 2 * k2q, v + h / 2 * k2v)
+            k4q, k4v = v + h * k3v, acc(q + h * k3q, v + h * k3v)
+            q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+            v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        gap = max(
+            np.abs(q - sol.q6[i + 1][3 - nb :]).max(), np.abs(v - sol.v6[i + 1][3 - nb :]).max()
+        )
+        worst = max(worst, gap)
+    return worst, out
+
+
+def _check_contact_rows(leg, sol):
+    """Normal force, friction cone and COP at the interval starts, by Pinocchio."""
+    s = sol.settings
+    mu, weight = s.friction_coefficient, leg.mass_kg * leg.gravity_mps2
+    span = -float(leg.heel_in_foot[0])
+    gap, wrenches = _pinocchio_wrenches(leg, sol)
+    tol = 1e-5 * weight
+    for c, _i, fx, fz, my in wrenches:
+        assert fz >= -tol
+        assert abs(fx) <= mu * fz + tol
+        if c == Contact.FLAT_FOOT:
+            assert s.cop_margin_m * fz - tol <= my <= (span - s.cop_margin_m) * fz + tol
+    return gap
+
+
+def test_optimum_contact_rows_hold_by_pinocchio_reintegration(leg, small_solution):
+    """Independent of the NLP's SX: the contact rows the problem claims at every interval start.
+
+    Unlike the collocation-versus-shooting agreement (both share the start-of-interval rows),
+    this recomputes the wrench with pin.aba + pin.rnea from the plan's states and torques.
+    """
+    _, sol, _ = small_solution
+    gap = _check_contact_rows(leg, sol)
+    assert gap < 2e-2  # the plan is a solution of Pinocchio's dynamics
+
+
+@pytest.mark.slow
+def test_toe_layout_with_a_fixed_link_satisfies_its_constraints(leg):
+    """`toe` with k fixed: stiffness, activation, taut link and contacts, checked by Pinocchio.
+
+    (Replaces "optional link never below no link", true by construction.)
+    """
+    from jumpctl.sim.robot import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s, a = sim.summary, sim.arrays
+    times = initial_guess_times("toe", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    settings = JumpOcpSettings(layout="toe", nodes=8, stiffness_N_per_m=8000.0)
+    ocp = JumpOcp(leg, settings)
+    sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times))
+    assert sol.success, sol.status
+    assert sol.stiffness_N_per_m == 8000.0
+    assert sol.activation_time_s == pytest.approx(sum(sol.durations_s[:2]), abs=1e-12)
+    assert _check_contact_rows(leg, sol) < 2e-2
+    # the link taut at every node of its phase: |BC| >= rest length (Pinocchio's frames)
+    m, d = leg.models[Contact.TOE_PIVOT], leg.models[Contact.TOE_PIVOT].createData()
+    first = int(np.flatnonzero(sol.phase_of_interval == 2)[0])
+
+    def length(i):
+        pin.framesForwardKinematics(m, d, sol.q6[i][2:])
+        return np.linalg.norm(
+            d.oMf[m.getFrameId("insertion_C")].translation
+            - d.oMf[m.getFrameId("insertion_B")].translation
+        )
+
+    L0 = length(first)
+    for i in range(first, len(sol.t)):
+        assert length(i) >= L0 - 1e-9
+    # the take-off: no normal force, no horizontal COM velocity (Pinocchio's COM)
+    air, da = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
+    pin.centerOfMass(air, da, sol.q6[-1], sol.v6[-1])
+    assert abs(da.vcom[0][0]) < 1e-6
+
+
+@pytest.mark.slow
+def test_free_squat_start_is_a_posture_the_motors_hold(leg):
+    """The free squat's start: at rest, knee in range, gravity torques ≤ stall, COM over the foot.
+
+    Checked with pin.computeGeneralizedGravity and pin.centerOfMass (replaces "free squat never
+    below the fixed squat", true by construction).
+    """
+    from jumpctl.ocp.multistart import SerialExecutor, solve_jump
+
+    lo, hi = math.radians(40), math.radians(110)
+    free = JumpOcpSettings(layout="no_link", nodes=6, free_squat_knee_range_rad=(lo, hi))
+    sol, table = solve_jump(free, ("no_link",), time_scales=(1.0,), executor=SerialExecutor())
+    assert sol.success and table[0]["valid"]
+    assert np.all(np.abs(sol.v6[0]) < 1e-8)  # at rest
+    q = sol.q6[0, 3:]
+    assert lo - 1e-6 <= q[1] <= hi + 1e-6
+    m, d = leg.models[Contact.FLAT_FOOT], leg.models[Contact.FLAT_FOOT].createData()
+    need = pin.computeGeneralizedGravity(m, d, q)
+    caps = np.array([x.stall_torque_Nm for x in free.actuators.joints.values()])
+    assert np.all(np.abs(need) <= caps + 1e-6)
+    air, da = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
+    com = pin.centerOfMass(air, da, sol.q6[0])
+    assert float(leg.heel_in_foot[0]) - 1e-9 <= com[0] <= 1e-9
+    assert _check_contact_rows(leg, sol) < 2e-2

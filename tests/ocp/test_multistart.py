@@ -1,0 +1,105 @@
+"""jumpctl.ocp.multistart: solve_jump over layouts and guesses."""
+
+import numpy as np
+import pytest
+from jumpctl.ocp.jump import JumpOcpSettings
+from jumpctl.ocp.multistart import SerialExecutor, solve_jump
+from jumpctl.ocp.replay import dynamics_gaps
+
+from jumpctl.cli.main import main
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.actuators import default_actuators
+
+
+def test_bad_requests():
+    with pytest.raises(ParameterError, match="stiffness_bounds"):
+        JumpOcpSettings(stiffness_bounds_N_per_m=(5000.0, 1000.0))
+    weak = JumpOcpSettings(actuators=default_actuators(torque_limit_Nm=2.0))
+    with pytest.raises(ParameterError, match="cannot hold the squat"):
+        solve_jump(weak, ("no_link",), executor=SerialExecutor())
+
+
+@pytest.mark.slow
+def test_solver_failure_is_reported_and_saved(tmp_path, capsys):
+    import json
+
+    from jumpctl.ocp.solve import OcpError
+
+    with pytest.raises(OcpError) as err:
+        solve_jump(
+            JumpOcpSettings(nodes=4, max_iter=2),
+            ("no_link",),
+            time_scales=(1.0,),
+            executor=SerialExecutor(),
+        )
+    assert err.value.status == "Maximum_Iterations_Exceeded"
+    out = tmp_path / "fail"
+    code = main(
+        [
+            "solve",
+            "--no-link",
+            "--nodes",
+            "4",
+            "--max-iter",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 1
+    assert "not optimal" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["solver"]["optimal"] is False
+    assert summary["solver"]["status"] == "Maximum_Iterations_Exceeded"
+
+
+@pytest.mark.slow
+def test_human_optimum_is_replayed_within_3_percent():
+    """--model human: the subject's URDF, Anderson et al. (2007) torque generators."""
+    from jumpctl.ocp.replay import replay
+
+    from jumpctl.model.human import HumanSubject, human_actuators
+    from jumpctl.model.leg import LegModel
+    from jumpctl.sim.human import human_leg
+
+    subj = HumanSubject()
+    urdf = str(human_leg(subj).urdf_path)
+    base = JumpOcpSettings(
+        layout="no_link", nodes=8, actuators=human_actuators(subj), urdf_path=urdf
+    )
+    sol, table = solve_jump(base, ("no_link",), time_scales=(1.0,), executor=SerialExecutor())
+    assert sol.success and table[0]["valid"]
+    leg = LegModel(urdf)
+    h_opt = sol.apex_m - leg.standing_com_height_m
+    h_rep = replay(leg, sol).summary["jump_height_m"]
+    assert h_opt > 0.05
+    assert abs(h_rep - h_opt) / h_opt < 0.03
+    # the joint torques respect the subject's peak torques
+    caps = [a.stall_torque_Nm for a in base.actuators.joints.values()]
+    assert np.all(np.abs(sol.tau) <= np.array(caps) * (1 + 1e-6))
+
+
+@pytest.mark.slow
+def test_stiff_human_link_stays_taut_between_nodes():
+    """A stiff link must not go slack between nodes (mid-interval taut check)."""
+    from jumpctl.model.human import HumanSubject, human_actuators
+    from jumpctl.model.leg import LegModel
+    from jumpctl.sim.human import human_leg
+
+    subj = HumanSubject()
+    urdf = str(human_leg(subj).urdf_path)
+    base = JumpOcpSettings(
+        layout="toe",
+        nodes=10,
+        actuators=human_actuators(subj),
+        urdf_path=urdf,
+        stiffness_bounds_N_per_m=(5e4, 5e6),
+        damping_N_s_per_m=300.0,
+    )
+    sol, table = solve_jump(
+        base, ("toe",), time_scales=(1.0,), stiffness_guesses=(3e5,), executor=SerialExecutor()
+    )
+    assert sol.stiffness_N_per_m > 1e5  # a stiff link is engaged
+    assert dynamics_gaps(LegModel(urdf), sol) < 0.05
