@@ -1,10 +1,15 @@
 """jumpctl.ocp.jump: the optimal jump, checked against independent Pinocchio computations."""
 
+import math
+
 import numpy as np
+import pinocchio as pin
 import pytest
 from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
 from jumpctl.ocp.multistart import initial_guess_times
 from jumpctl.ocp.replay import dynamics_gaps, replay
+
+from jumpctl.model.leg import Contact
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +91,14 @@ def _pinocchio_wrenches(leg, sol):
         nb = leg.n_base(c)
         q, v = sol.q6[i][3 - nb :].copy(), sol.v6[i][3 - nb :].copy()
 
-        def link_force(q, v, m=m, d=d, link_on=link_on):
+        if link_on and L0 is None:
+            pin.framesForwardKinematics(m, d, q)
+            L0 = np.linalg.norm(
+                d.oMf[m.getFrameId("insertion_C")].translation
+                - d.oMf[m.getFrameId("insertion_B")].translation
+            )
+
+        def link_force(q, v, m=m, d=d, link_on=link_on, L0=L0):
             if not link_on:
                 return np.zeros(m.nv)
             pin.computeJointJacobians(m, d, q)
@@ -102,12 +114,6 @@ def _pinocchio_wrenches(leg, sol):
             )
             return -T * dL
 
-        if link_on and L0 is None:
-            pin.framesForwardKinematics(m, d, q)
-            L0 = np.linalg.norm(
-                d.oMf[m.getFrameId("insertion_C")].translation
-                - d.oMf[m.getFrameId("insertion_B")].translation
-            )
         gen = np.concatenate([np.zeros(nb), tau])
 
         def acc(q, v, gen=gen, m=m, d=d, lf=link_force):

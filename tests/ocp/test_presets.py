@@ -1,6 +1,10 @@
 """jumpctl.ocp.presets: problems by model kind, and the CLI's checks of them."""
 
+import pytest
+from jumpctl.ocp.presets import default_layouts, jump_setup
+
 from jumpctl.cli.main import main
+from jumpctl.exceptions import ParameterError
 
 
 def test_cli_solve_bad_inputs(tmp_path):
