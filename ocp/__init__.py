@@ -1,10 +1,35 @@
 """Trajectory optimisation (installed as ``jumpctl.ocp``): CasADi programmes on the URDF's model.
 
-The symbolic RNEA/CRBA read from the Pinocchio model (:mod:`.symbolic`), exact derivatives
-assembled per function (:mod:`.structured`), the transcriptions (:mod:`.transcription`), the
-optimal squat jump co-optimising trajectories, activation instant and stiffness
-(:mod:`.problem`, multistart in :mod:`.solve`), the optimal landing (:mod:`.landing`), the
-replay of an optimum in the simulator (:mod:`.replay`) and its summary (:mod:`.report`).
+A programme is a list of phases (:mod:`.phases`) with transitions between them (continuity, or
+an impact), each phase transcribed by a transcription object (:mod:`.transcription`) and
+constrained by the shared rows of :mod:`.rows`, on the SX pieces of :mod:`.library` (the
+symbolic RNEA/CRBA of :mod:`.symbolic`; exact derivatives assembled per function by
+:mod:`.structured`). Two programmes are built from them: the optimal squat jump
+(:mod:`.jump`, multistart in :mod:`.multistart`) and the optimal landing (:mod:`.landing`).
+:mod:`.presets` sets either up for a model kind (robot or human subject); :mod:`.replay`
+re-integrates and re-simulates a plan; :mod:`.report` writes a jump's summary.
 """
 
-__all__: list[str] = []
+from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
+from jumpctl.ocp.landing import LandingOcp, LandingSettings, land_jump
+from jumpctl.ocp.multistart import solve_jump
+from jumpctl.ocp.presets import jump_setup, landing_setup
+from jumpctl.ocp.replay import dense_reference, dynamics_gaps, replay, replay_landing
+from jumpctl.ocp.solution import LandingSolution, OcpSolution
+
+__all__ = [
+    "JumpOcpSettings",
+    "JumpOcp",
+    "OcpSolution",
+    "solve_jump",
+    "LandingSettings",
+    "LandingOcp",
+    "LandingSolution",
+    "land_jump",
+    "jump_setup",
+    "landing_setup",
+    "dense_reference",
+    "dynamics_gaps",
+    "replay",
+    "replay_landing",
+]

@@ -11,12 +11,12 @@ if TYPE_CHECKING:
     from jumpctl.ocp.jump import JumpOcpSettings
     from jumpctl.ocp.landing import LandingSettings
 
-__all__ = ["OcpSolution", "LandingSolution"]
+__all__ = ["SolverRecord", "OcpSolution", "LandingSolution"]
 
 
 @dataclass
-class OcpSolution:
-    """Result of one solve.
+class SolverRecord:
+    """What every solve reports.
 
     Attributes:
         settings: The problem's settings.
@@ -25,6 +25,21 @@ class OcpSolution:
         iterations: IPOPT iterations.
         build_time_s: Time to build the NLP [s].
         solve_time_s: Time in IPOPT [s].
+    """
+
+    settings: JumpOcpSettings | LandingSettings
+    success: bool
+    status: str
+    iterations: int
+    build_time_s: float
+    solve_time_s: float
+
+
+@dataclass
+class OcpSolution(SolverRecord):
+    """Result of one jump solve (the fields of :class:`SolverRecord` first).
+
+    Attributes:
         apex_m: Ballistic COM apex after take-off [m] (objective, without the regularisation).
         stiffness_N_per_m: Link stiffness (None without link).
         activation_time_s: Start of the first link phase [s] (None without link).
@@ -38,12 +53,6 @@ class OcpSolution:
         x: Raw decision vector (for warm starts).
     """
 
-    settings: JumpOcpSettings
-    success: bool
-    status: str
-    iterations: int
-    build_time_s: float
-    solve_time_s: float
     apex_m: float
     stiffness_N_per_m: float | None
     activation_time_s: float | None
@@ -58,16 +67,10 @@ class OcpSolution:
 
 
 @dataclass
-class LandingSolution:
-    """Result of one landing solve.
+class LandingSolution(SolverRecord):
+    """Result of one landing solve (the fields of :class:`SolverRecord` first).
 
     Attributes:
-        settings: The problem's settings.
-        success: IPOPT reported success.
-        status: IPOPT's return status string.
-        iterations: IPOPT iterations.
-        build_time_s: Time to build the NLP [s].
-        solve_time_s: Time in IPOPT [s].
         peak_force_N: Largest vertical ground force between the impacts [N] (from the
             solution's accelerations by Pinocchio's RNEA).
         rated_peak_N: The peak-force objective: the largest of that force and the impulses
@@ -83,12 +86,6 @@ class LandingSolution:
         x: Raw decision vector.
     """
 
-    settings: LandingSettings
-    success: bool
-    status: str
-    iterations: int
-    build_time_s: float
-    solve_time_s: float
     peak_force_N: float
     rated_peak_N: float | None
     effort_N2m2s: float

@@ -2,21 +2,7 @@
 
 from __future__ import annotations
 
-from jumpctl.ocp.multistart import (
-    Candidate,
-    SerialExecutor,
-    check_feasible_start,
-    initial_guess_times,
-    solve_jump,
-)
+from jumpctl.ocp import multistart as _multistart
+from jumpctl.ocp.multistart import *  # noqa: F403
 
-from jumpctl.exceptions import OcpError
-
-__all__ = [
-    "OcpError",
-    "Candidate",
-    "SerialExecutor",
-    "solve_jump",
-    "check_feasible_start",
-    "initial_guess_times",
-]
+__all__ = list(_multistart.__all__)
