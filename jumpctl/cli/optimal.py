@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
+import math
+import sys
 from pathlib import Path
 
 from jumpctl.cli.common import (
@@ -11,8 +14,14 @@ from jumpctl.cli.common import (
     add_subject_flags,
     finite,
 )
+from jumpctl.exceptions import ParameterError
+from jumpctl.io.results import write_result
+from jumpctl.ocp.jump import STIFFNESS_BOUNDS_N_PER_M
+from jumpctl.sim.robot import SimulationConfig, simulate
 
-__all__ = ["COMMANDS", "add_parsers"]
+__all__ = ["COMMANDS", "add_parsers", "run"]
+
+_BOUNDS = STIFFNESS_BOUNDS_N_PER_M
 
 COMMANDS = ("solve", "land")
 
@@ -29,12 +38,16 @@ def add_parsers(sub) -> None:
     o.add_argument(
         "--stiffness-min",
         type=finite,
-        help="lower stiffness bound [N/m] (default 500; human 5e4)",
+        help="lower stiffness bound [N/m] (default {:g}; human {:g})".format(
+            _BOUNDS["biarticular_leg"][0], _BOUNDS["human"][0]
+        ),
     )
     o.add_argument(
         "--stiffness-max",
         type=finite,
-        help="upper stiffness bound [N/m] (default 60000; human 5e6)",
+        help="upper stiffness bound [N/m] (default {:g}; human {:g})".format(
+            _BOUNDS["biarticular_leg"][1], _BOUNDS["human"][1]
+        ),
     )
     o.add_argument(
         "--activation-time", type=finite, metavar="S", help="fix the activation instant [s]"
@@ -121,3 +134,132 @@ def add_parsers(sub) -> None:
     add_friction_flag(la)
     la.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit")
     add_out_flag(la, "runs/land", "result (the whole jump cycle)")
+
+
+def _solve(a: argparse.Namespace) -> int:
+    from jumpctl.ocp.presets import jump_setup
+    from jumpctl.ocp.replay import dynamics_gaps, replay
+    from jumpctl.ocp.report import solution_summary, write_solution
+    from jumpctl.ocp.solve import OcpError, solve_jump
+
+    human = a.model == "human"
+    subject = None
+    if human:
+        from jumpctl.model.human import HumanSubject
+
+        subject = HumanSubject(a.height_m, a.mass_kg, a.sex)
+    setup = jump_setup(
+        a.model,
+        subject=subject,
+        nodes=a.nodes,
+        transcription=a.transcription,
+        link=not a.no_link,
+        stiffness_N_per_m=a.stiffness,
+        stiffness_bounds_N_per_m=(a.stiffness_min, a.stiffness_max),
+        damping_N_s_per_m=a.damping,
+        activation_time_s=a.activation_time,
+        layouts=tuple(x.strip() for x in a.layouts.split(",") if x.strip()) if a.layouts else None,
+        free_squat_knee_range_rad=(
+            tuple(math.radians(x) for x in a.free_squat) if a.free_squat else None
+        ),
+        torque_limit_Nm=a.torque_limit,
+        ankle_torque_limit_Nm=a.ankle_torque_limit,
+        ankle_motor=not a.no_ankle_motor,
+        supply_voltage_V=a.supply_voltage,
+        friction_coefficient=a.friction,
+        max_iter=a.max_iter,
+    )
+    base, layouts, leg = setup.settings, setup.layouts, setup.leg
+    failed = None
+    try:
+        sol, table = solve_jump(
+            base,
+            layouts,
+            workers=a.workers,
+            compiled=a.compile,
+            stiffness_guesses=setup.stiffness_guesses_N_per_m,
+        )
+    except OcpError as exc:
+        failed, sol, table = exc, exc.solution, []
+    rep = replay(leg, sol)
+    summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
+    write_solution(a.out, summary, rep.arrays, sol)
+    if human:
+        from jumpctl.io.atomic import atomic_write_text
+
+        atomic_write_text(Path(a.out) / "human.urdf", leg.urdf_path.read_text())
+    if failed is not None:
+        print(f"jumpctl: error: {failed} (saved to {a.out}, marked not optimal)", file=sys.stderr)
+        return 1
+    s = summary
+    print(
+        f"optimal jump height {s['jump_height_m']:.4f} m ({s['layout']}"
+        + (
+            f", k={s['stiffness_N_per_m']:.0f} N/m at t={s['activation_time_s']:.3f} s"
+            if s["link_enabled"]
+            else ""
+        )
+        + f"), replay {s['replay']['jump_height_m']:.4f} m, {s['solver']['status']} in "
+        f"{s['solver']['iterations']} iterations; spread over {s['spread']['starts']} starts "
+        f"{s['spread']['worst_jump_height_m']:.4f}..{s['spread']['best_jump_height_m']:.4f} m "
+        f"-> {a.out}"
+    )
+    return 0
+
+
+def _land(a: argparse.Namespace) -> int:
+    from jumpctl.io.results import load_result, write_npz_atomic
+    from jumpctl.ocp.landing import land_jump, solution_arrays
+    from jumpctl.ocp.presets import landing_setup
+
+    if a.lead_time <= 0:
+        raise ParameterError("--lead-time", a.lead_time, "must be > 0 [s]")
+    if a.impact_duration <= 0:
+        raise ParameterError("--impact-duration", a.impact_duration, "must be > 0 [s]")
+    source = None
+    if a.source is not None:
+        summary, arrays = load_result(a.source)
+        source = (summary, a.source)
+    settings, leg, urdf = landing_setup(
+        source,
+        torque_limit_Nm=a.torque_limit,
+        supply_voltage_V=a.supply_voltage,
+        friction_coefficient=a.friction,
+        objective=a.objective,
+        impact_duration_s=a.impact_duration,
+        max_iter=a.max_iter,
+    )
+    if source is None:
+        jump = simulate(
+            SimulationConfig(actuators=settings.actuators, friction_coefficient=a.friction)
+        )
+        summary, arrays = jump.summary, jump.arrays
+    out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)
+    write_npz_atomic(Path(a.out) / "landing_solution.npz", solution_arrays(sol))
+    if urdf is not None:  # the viewer draws a human result from its own URDF
+        from jumpctl.io.atomic import atomic_write_text
+
+        Path(a.out).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(Path(a.out) / "human.urdf", urdf.read_text())
+    write_result(a.out, out_summary, out_arrays)
+    L = out_summary["landing"]
+    if not sol.success:
+        print(
+            f"jumpctl: error: IPOPT did not find an optimal landing ({sol.status} after "
+            f"{sol.iterations} iterations; saved to {a.out}, marked not optimal)",
+            file=sys.stderr,
+        )
+        return 1
+    r = L["replay"]
+    print(
+        f"optimal landing: peak ground force {L['plan']['peak_grf_body_weights']:.2f} body "
+        f"weights planned, {r['peak_grf_body_weights']:.2f} replayed; replay ends: {r['end']}"
+        + (f" at {r['rest_time_s']:.3f} s" if r["rest_time_s"] is not None else "")
+        + f"; {sol.status} in {sol.iterations} iterations -> {a.out}"
+    )
+    return 0
+
+
+def run(a: argparse.Namespace) -> int:
+    """Run ``solve`` or ``land``."""
+    return _solve(a) if a.command == "solve" else _land(a)
