@@ -42,6 +42,7 @@ MOVED: dict[str, str] = {
     "jumpctl.sweep": "jumpctl.study.sweep",
     "jumpctl.report_sweep": "jumpctl.report.sweep",
     "jumpctl.cli_human": "jumpctl.cli.human",
+    "jumpctl.ocp.solve": "jumpctl.ocp.multistart",
 }
 
 

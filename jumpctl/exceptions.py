@@ -92,7 +92,7 @@ class OcpError(JumpctlError):
     Attributes:
         status: IPOPT's return status of the best iterate.
         iterations: Its iteration count.
-        solution: The best iterate (an :class:`~jumpctl.ocp.problem.OcpSolution`, not optimal).
+        solution: The best iterate (an :class:`~jumpctl.ocp.solution.OcpSolution`, not optimal).
     """
 
     def __init__(self, solution: Any) -> None:

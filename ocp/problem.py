@@ -1,4 +1,4 @@
-"""The optimal jump under its old module name (kept so that existing imports work).
+"""Deprecated: the optimal jump under its 0.1 module name (goes in jumpctl 0.3).
 
 The programme now lives in :mod:`jumpctl.ocp.jump` (settings and NLP), its pieces in
 :mod:`jumpctl.ocp.phases`, :mod:`jumpctl.ocp.rows`, :mod:`jumpctl.ocp.library` and
@@ -7,12 +7,21 @@ The programme now lives in :mod:`jumpctl.ocp.jump` (settings and NLP), its piece
 
 from __future__ import annotations
 
+import warnings
+
 from jumpctl.ocp.compiled import default_cache_dir
 from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
 from jumpctl.ocp.library import PhaseLibrary
 from jumpctl.ocp.rows import actuator_lines
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS
+
+warnings.warn(
+    "jumpctl.ocp.problem is deprecated and goes in jumpctl 0.3; import jumpctl.ocp.jump, "
+    "jumpctl.ocp.library, jumpctl.ocp.rows, jumpctl.ocp.solution or jumpctl.ocp.transcription",
+    DeprecationWarning,
+    stacklevel=2,
+)
 
 __all__ = [
     "JumpOcpSettings",

@@ -24,8 +24,9 @@ import time
 from dataclasses import replace
 
 import casadi as ca
-from jumpctl.ocp.problem import TRANSCRIPTIONS, JumpOcp, JumpOcpSettings
-from jumpctl.ocp.solve import initial_guess_times
+from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
+from jumpctl.ocp.multistart import initial_guess_times
+from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
 from jumpctl.model.leg import LegModel
 from jumpctl.sim.robot import SimulationConfig, simulate

@@ -1,7 +1,7 @@
 """Where does the link pay? Optimal jumps with and without the biarticular link.
 
-With jumpctl's optimal control (``jumpctl.ocp.solve.solve_jump``: every phase layout, two guesses
-each) this script measures, under the same actuators:
+With jumpctl's optimal control (``jumpctl.ocp.multistart.solve_jump``: every phase layout, two
+guesses each) this script measures, under the same actuators:
 
 1. the optimal jump with and without the link for the chapter's actuators;
 2. the same as the ankle motor is weakened from the default (20 N·m) down to none;
@@ -24,8 +24,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-from jumpctl.ocp.problem import JumpOcpSettings
-from jumpctl.ocp.solve import solve_jump
+from jumpctl.ocp.jump import JumpOcpSettings
+from jumpctl.ocp.multistart import solve_jump
 
 from jumpctl.exceptions import JumpctlError
 from jumpctl.model.actuators import default_actuators

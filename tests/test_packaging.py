@@ -24,7 +24,7 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert tops == {"jumpctl"}
-    assert "jumpctl/ocp/problem.py" in names and "jumpctl/urdf/biarticular_leg.urdf" in names
+    assert "jumpctl/ocp/jump.py" in names and "jumpctl/urdf/biarticular_leg.urdf" in names
     assert not any(n.startswith("ocp/") for n in names)
 
     # the dependencies come from this interpreter's site-packages; jumpctl from the wheel only
@@ -47,7 +47,7 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
         capture_output=True,
     )
     probe = (
-        "import importlib.util, json, jumpctl, jumpctl.ocp.problem as p;"
+        "import importlib.util, json, jumpctl, jumpctl.ocp.jump as p;"
         "from jumpctl.model.description import default_urdf_path as u;"
         "print(json.dumps([jumpctl.__file__, p.__file__, str(u()), u().is_file(),"
         " importlib.util.find_spec('ocp') is None]))"

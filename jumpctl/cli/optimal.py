@@ -137,10 +137,10 @@ def add_parsers(sub) -> None:
 
 
 def _solve(a: argparse.Namespace) -> int:
+    from jumpctl.ocp.multistart import OcpError, solve_jump
     from jumpctl.ocp.presets import jump_setup
     from jumpctl.ocp.replay import dynamics_gaps, replay
     from jumpctl.ocp.report import solution_summary, write_solution
-    from jumpctl.ocp.solve import OcpError, solve_jump
 
     human = a.model == "human"
     subject = None

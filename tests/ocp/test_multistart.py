@@ -23,7 +23,7 @@ def test_bad_requests():
 def test_solver_failure_is_reported_and_saved(tmp_path, capsys):
     import json
 
-    from jumpctl.ocp.solve import OcpError
+    from jumpctl.ocp.multistart import OcpError
 
     with pytest.raises(OcpError) as err:
         solve_jump(
