@@ -61,28 +61,113 @@ def test_spring_force_is_minus_gradient_of_elastic_energy(leg, rng):
             assert np.allclose(Q[:3], 0.0, atol=1e-10)  # internal force: nothing on the root
 
 
-def test_tension_only_and_damping(bare_leg):
+def test_link_off_states_carry_no_tension(bare_leg):
     c = Contact.FLAT_FOOT
     q = np.array([0.2, 0.8, 0.4])
     L = _eval(bare_leg, c, q, np.zeros(3), None, None).length_m
     p = LinkParams(5000.0, 50.0)
-    assert _eval(bare_leg, c, q, np.zeros(3), p, L + 0.01).tension_N == 0.0  # slack
-    assert _eval(bare_leg, c, q, np.zeros(3), None, L - 0.01).tension_N == 0.0  # disabled
-    assert _eval(bare_leg, c, q, np.zeros(3), p, None).tension_N == 0.0  # not activated
-    v = np.array([0.0, -2.0, 0.0])  # knee extending
-    st = _eval(bare_leg, c, q, v, p, L - 0.001)
-    assert st.rate_m_per_s > 0  # knee extension stretches the link (knee flexor, ankle extensor)
-    assert st.tension_N == pytest.approx(5000 * 0.001 + 50 * st.rate_m_per_s)
-    # a fast-shortening stretched link would push: clipped to zero
-    st = _eval(bare_leg, c, q, -20 * v, p, L - 0.001)
-    assert st.tension_N == 0.0
-    # length rate against finite differences
-    eps = 1e-7
-    Lp = _eval(bare_leg, c, q + eps * v, np.zeros(3), None, None).length_m
-    Lm = _eval(bare_leg, c, q - eps * v, np.zeros(3), None, None).length_m
-    assert _eval(bare_leg, c, q, v, None, None).rate_m_per_s == pytest.approx(
-        (Lp - Lm) / (2 * eps), rel=1e-6
+    v = np.array([0.0, -2.0, 0.0])  # knee extending: stretches the link
+    for params, L0 in ((p, L + 0.01), (None, L - 0.01), (p, None)):  # slack, disabled, inactive
+        st = _eval(bare_leg, c, q, v, params, L0)
+        assert st.tension_N == 0.0
+        assert np.all(st.generalized_force == 0.0)
+
+
+def _measured_length(leg, contact, q):
+    """|BC| from Pinocchio frame placements (no link code involved)."""
+    m, d = leg.models[contact], leg.datas[contact]
+    fr = leg.frames[contact]
+    pin.framesForwardKinematics(m, d, q)
+    return float(
+        np.linalg.norm(d.oMf[fr.insertion_c].translation - d.oMf[fr.insertion_b].translation)
     )
+
+
+# a closed path in joint space: knee flexes and extends, the ankle and hip follow
+_Q_MID = np.array([0.2, 0.8, 0.4])
+_Q_AMP = np.array([0.15, 0.5, -0.2])
+
+
+def _path(s):
+    return _Q_MID + _Q_AMP * np.sin(2 * np.pi * s), 2 * np.pi * _Q_AMP * np.cos(2 * np.pi * s)
+
+
+def test_tension_against_finite_differences_of_measured_length(bare_leg):
+    """T = k (L - L0) + b dL/dt where taut, else 0, with L and dL/dt measured independently.
+
+    L is |BC| from frame placements, dL/dt a central difference of it along the trajectory;
+    the trajectory visits the slack, taut and "would push" (clipped) regimes.
+    """
+    c = Contact.FLAT_FOOT
+    k, b = 5000.0, 50.0
+    p = LinkParams(k, b)
+    L0 = _measured_length(bare_leg, c, _Q_MID)
+    seen = {"slack": 0, "taut": 0, "clipped": 0}
+    eps = 1e-6
+    for omega in (0.5, 20.0):  # cycles per second: slow (damping small), fast (clipping)
+        for s in np.linspace(0.0, 1.0, 101):
+            q, dq_ds = _path(s)
+            v = omega * dq_ds
+            L = _measured_length(bare_leg, c, q)
+            Ldot = (
+                omega
+                * (
+                    _measured_length(bare_leg, c, _path(s + eps)[0])
+                    - _measured_length(bare_leg, c, _path(s - eps)[0])
+                )
+                / (2 * eps)
+            )
+            st = _eval(bare_leg, c, q, v, p, L0)
+            assert st.length_m == pytest.approx(L, abs=1e-12)
+            assert st.rate_m_per_s == pytest.approx(Ldot, rel=1e-6, abs=1e-9)
+            if L <= L0 - 1e-9:
+                seen["slack"] += 1
+                assert st.tension_N == 0.0
+            elif L > L0 + 1e-9:
+                expected = k * (L - L0) + b * Ldot
+                if expected > 1e-3:
+                    seen["taut"] += 1
+                    assert st.tension_N == pytest.approx(expected, rel=1e-6)
+                elif expected < -1e-3:
+                    seen["clipped"] += 1
+                    assert st.tension_N == 0.0
+    assert min(seen.values()) > 3, seen
+
+
+def _cycle_work(leg, contact, params, L0, omega, s0=0.0, s1=1.0, n=4001):
+    """Work [J] of the link's generalised force along the path from s0 to s1 at omega [1/s]."""
+    s = np.linspace(s0, s1, n)
+    power = np.empty(n)
+    for i, si in enumerate(s):
+        q, dq_ds = _path(si)
+        v = omega * dq_ds
+        power[i] = _eval(leg, contact, q, v, params, L0).generalized_force @ v
+    return float(np.trapezoid(power, s / omega))
+
+
+def test_link_work_is_elastic_energy_change_minus_viscous_dissipation(bare_leg):
+    """Without damping the link is conservative: W(path) = -(V(end) - V(start)), W(cycle) = 0,
+    with V = k max(L - L0, 0)^2 / 2 from the measured length. With damping a closed cycle
+    dissipates, and the loss is linear in the speed (viscous): W(2 omega) = 2 W(omega)."""
+    c = Contact.FLAT_FOOT
+    k = 5000.0
+    L0 = _measured_length(bare_leg, c, _Q_MID) - 0.002
+
+    def V(s):
+        return 0.5 * k * max(_measured_length(bare_leg, c, _path(s)[0]) - L0, 0.0) ** 2
+
+    spring = LinkParams(k, 0.0)
+    w_half = _cycle_work(bare_leg, c, spring, L0, 1.0, 0.0, 0.3)
+    assert abs(V(0.3) - V(0.0)) > 0.01  # the path stores a measurable energy
+    assert w_half == pytest.approx(-(V(0.3) - V(0.0)), rel=1e-5)
+    assert abs(_cycle_work(bare_leg, c, spring, L0, 1.0)) < 1e-6 * abs(w_half)
+    damped = LinkParams(k, 5.0)
+    w1 = _cycle_work(bare_leg, c, damped, L0, 0.5)
+    w2 = _cycle_work(bare_leg, c, damped, L0, 1.0)
+    assert w1 < 0
+    # just before the wire goes slack k (L - L0) + b dL/dt < 0 and the tension is clipped;
+    # that sliver grows with the speed and costs ~0.1 % of the linearity here
+    assert w2 == pytest.approx(2 * w1, rel=5e-3)
 
 
 def test_series_stiffness_and_validation():
