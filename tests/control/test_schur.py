@@ -10,18 +10,27 @@ from jumpctl.model.link import LinkParams
 from jumpctl.sim.plant import Plant
 
 
-def test_schur_complement_matches_block_elimination(rng):
+def test_schur_complement_matches_the_full_constrained_solve(rng):
+    """Independent of eq. (24)'s formula: solve the full system H q'' + C + g = [0; tau2]
+    for q'' and check that the reduced model maps the actuated q''_2 back to tau2."""
     A = rng.normal(size=(5, 5))
     H = A @ A.T + 5 * np.eye(5)
     C, g = rng.normal(size=5), rng.normal(size=5)
-    Hn, Cn, gn = schur_complement(H, C, g, [0, 3])
-    a = [1, 2, 4]
-    p = [0, 3]
-    # closed form through the inverse: H_new^-1 is the (a, a) block of H^-1
+    p, a = [0, 3], [1, 2, 4]
+    Hn, Cn, gn = schur_complement(H, C, g, [3, 0])  # any order of the passive indices
+    # H_new^-1 is the (a, a) block of H^-1
     assert np.allclose(np.linalg.inv(Hn), np.linalg.inv(H)[np.ix_(a, a)], atol=1e-12)
-    X = np.linalg.solve(H[np.ix_(p, p)], np.eye(2))
-    assert np.allclose(Cn, C[a] - H[np.ix_(a, p)] @ X @ C[p])
-    assert np.allclose(gn, g[a] - H[np.ix_(a, p)] @ X @ g[p])
+    for _ in range(5):
+        tau = np.zeros(5)
+        tau[a] = rng.normal(size=3)
+        qdd = np.linalg.solve(H, tau - C - g)
+        assert np.allclose(Hn @ qdd[a] + Cn + gn, tau[a], atol=1e-12)
+    # C and g enter separately: with g = 0 the same holds with C alone, and vice versa
+    _, Cn0, gn0 = schur_complement(H, C, np.zeros(5), p)
+    assert np.allclose(gn0, 0.0) and np.allclose(Cn0, Cn)
+    # no passive DOF: nothing to eliminate
+    Hf, Cf, gf = schur_complement(H, C, g, [])
+    assert np.array_equal(Hf, H) and np.array_equal(Cf, C) and np.array_equal(gf, g)
 
 
 def _check_tracking(model, passive, q, v, q2d, v2d, a2d, known=None):
