@@ -1,3 +1,5 @@
+"""The meshcat viewer: scene geometry, animation export, refusal of results it cannot draw."""
+
 import os
 import shutil
 import subprocess
@@ -7,21 +9,10 @@ import numpy as np
 import pytest
 
 from jumpctl.cli.main import main
-from jumpctl.control import JumpControllerParams
 from jumpctl.exceptions import ResultFileError
-from jumpctl.io.results import write_result
-from jumpctl.sim.robot import SimulationConfig, simulate
 from jumpctl.viewer.meshcat_viewer import JumpViewer, ViewerError, _segment_transform, load_checked
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-@pytest.fixture(scope="module")
-def result_dir(tmp_path_factory, leg):
-    r = simulate(SimulationConfig(controller=JumpControllerParams(push_duration_s=0.12)), leg)
-    d = tmp_path_factory.mktemp("jump")
-    write_result(d, r.summary, r.arrays)
-    return d
 
 
 def test_segment_transform_spans_the_two_points():
@@ -33,8 +24,8 @@ def test_segment_transform_spans_the_two_points():
     assert np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3))
 
 
-def test_animation_frames_and_html_size(result_dir, tmp_path):
-    summary, arrays = load_checked(result_dir, "biarticular_leg")
+def test_animation_frames_and_html_size(jump_result_dir, tmp_path):
+    summary, arrays = load_checked(jump_result_dir, "biarticular_leg")
     with JumpViewer() as v:
         anim = v.animation(arrays, fps=30, speed=0.5)
         duration = arrays["t"][-1] - arrays["t"][0]
@@ -70,13 +61,14 @@ def _shot(html: Path, budget_ms: int, out: Path) -> np.ndarray:
     return np.asarray(Image.open(out).convert("RGB"), dtype=int)
 
 
-def test_exported_html_renders_in_a_real_browser(result_dir, tmp_path):
+@pytest.mark.slow
+def test_exported_html_renders_in_a_real_browser(jump_result_dir, tmp_path):
     if CHROMIUM is None:
         if os.environ.get("CI"):
             pytest.fail("chromium is required in CI (.ci/run installs it)")
         pytest.skip("chromium not installed")
     html = tmp_path / "jump.html"
-    assert main(["view", str(result_dir), "--html", str(html), "--speed", "0.25"]) == 0
+    assert main(["view", str(jump_result_dir), "--html", str(html), "--speed", "0.25"]) == 0
     early = _shot(html, 300, tmp_path / "early.png")
     late = _shot(html, 1600, tmp_path / "late.png")
     for img in (early, late):
@@ -89,43 +81,23 @@ def test_exported_html_renders_in_a_real_browser(result_dir, tmp_path):
     assert changed > 300, "the two animation times show the same picture"
 
 
-def test_report_writes_non_blank_figures(result_dir):
-    from PIL import Image
-
-    assert main(["report", str(result_dir)]) == 0
-    for name in (
-        "joint_angles",
-        "joint_velocities",
-        "torques",
-        "ground_force",
-        "link",
-        "com",
-        "power",
-    ):
-        img = np.asarray(Image.open(result_dir / f"{name}.png").convert("L"), dtype=float)
-        assert img.std() > 5, name
-    page = (result_dir / "report.html").read_text()
-    assert "jump_height_m" in page and "power.png" in page
-    assert (result_dir / "report.md").is_file()
-
-
-def test_bad_result_directories(tmp_path, result_dir, capsys):
+def test_bad_result_directories(tmp_path, jump_result_dir, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
     assert main(["view", str(empty), "--no-open"]) == 2
-    assert main(["report", str(empty)]) == 2
     assert not any(empty.iterdir())
     bad = tmp_path / "bad"
-    shutil.copytree(result_dir, bad)
+    shutil.copytree(jump_result_dir, bad)
     data = (bad / "trajectory.npz").read_bytes()
     (bad / "trajectory.npz").write_bytes(data[:100])
     assert main(["view", str(bad), "--no-open"]) == 2
     assert "trajectory.npz" in capsys.readouterr().err
     with pytest.raises(ResultFileError, match="not 'human'"):
-        load_checked(result_dir, "human")
+        load_checked(jump_result_dir, "human")
 
 
-def test_busy_port(result_dir):
+@pytest.mark.slow
+def test_busy_port(jump_result_dir):
     with JumpViewer(port=7311) as v:
         assert "7311" in v.web_url
         with pytest.raises(ViewerError, match="busy"):
@@ -139,6 +111,7 @@ def human_dir(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 def test_human_result_is_drawn_in_a_real_browser(human_dir, tmp_path):
     summary, arrays = load_checked(human_dir, "human")
     assert summary["model"] == "human"
@@ -166,23 +139,3 @@ def test_human_result_without_its_urdf_is_refused(human_dir, tmp_path, capsys):
     assert main(["view", str(d), "--html", str(tmp_path / "x.html")]) == 2
     assert not (tmp_path / "x.html").exists()
     assert main(["view", str(human_dir), "--model", "biarticular_leg", "--html", "y.html"]) == 2
-
-
-def test_sweep_report_heatmap_and_fig4(tmp_path):
-    from PIL import Image
-
-    out = tmp_path / "sweep"
-    rc = main(
-        ["sweep", "--cohort", "2", "--n-k", "3", "--n-t", "3", "--workers", "2", "--no-progress"]
-        + ["--k-min", "2e5", "--k-max", "3.2e6", "--t-min", "0.6", "--t-max", "0.8"]
-        + ["--out", str(out)]
-    )
-    assert rc == 0
-    assert main(["report", str(out)]) == 0
-    for name in ("heatmap_subject0", "heatmap_subject1", "stiffness", "fig4"):
-        img = np.asarray(Image.open(out / f"{name}.png").convert("L"), dtype=float)
-        assert img.std() > 10, f"{name} is blank"
-    page = (out / "report.md").read_text()
-    assert "fig4.png" in page and "optimal k_AT" in page
-    (out / "cases.csv").unlink()
-    assert main(["report", str(out)]) == 2
