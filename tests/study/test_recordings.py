@@ -1,16 +1,12 @@
-"""Measured-data pipeline (§2.2) on synthetic recordings of a virtual subject; bad input."""
+"""Recording analysis (§2.2): a virtual subject's recordings, analytic records, bad input."""
 
 from __future__ import annotations
-
-import json
-import math
 
 import numpy as np
 import pytest
 
-from jumpctl.cli.main import main
 from jumpctl.model.human import HumanLink, HumanSubject
-from jumpctl.study.lab import analyze_session, render_session
+from jumpctl.study.lab import render_session
 from jumpctl.study.recordings import DataError, analyze_emg, analyze_plate, analyze_vibration
 
 
@@ -35,6 +31,7 @@ def test_emg_activation_recovered_within_5ms(session):
     assert abs(em.activation_time_s - truth["activation_time_s"]) < 0.005
 
 
+@pytest.mark.slow
 def test_emg_recovery_over_noise_seeds(tmp_path):
     """The 95 % rule under the stochastic EMG carrier: median error over seeds < 5 ms."""
     errs = []
@@ -51,43 +48,6 @@ def test_free_vibration_stiffness_and_damping(session):
     v = analyze_vibration(d / "vibration.csv", truth["vibration_inertia_kg_m2"], r)
     assert v.natural_frequency_Hz == pytest.approx(truth["natural_frequency_Hz"], rel=1e-3)
     assert v.damping_ratio == pytest.approx(truth["damping_ratio"], rel=0.05)
-
-
-def test_analyze_session_outputs(session, tmp_path):
-    d, truth = session
-    s = analyze_session(
-        d / "plate.csv",
-        d / "ankle.csv",
-        d / "emg.csv",
-        tmp_path / "out",
-        1.80,
-        vibration=d / "vibration.csv",
-        n_stiffness=3,
-        n_activation=4,
-        workers=1,
-        progress=False,
-    )
-    for key in (
-        "body_mass_kg",
-        "measured_jump_height_m",
-        "activation_time_s",
-        "knee_angle_at_activation_deg",
-        "simulated_jump_height_m",
-        "optimal_activation_time_s",
-        "optimal_knee_angle_deg",
-        "optimal_stiffness_N_per_m",
-        "optimal_jump_height_m",
-    ):
-        assert key in s and s[key] is not None and math.isfinite(s[key]), key
-    # the whole pipeline recovers the virtual subject
-    assert abs(s["body_mass_kg"] - truth["body_mass_kg"]) / truth["body_mass_kg"] < 0.005
-    assert abs(s["measured_jump_height_m"] - truth["jump_height_m"]) < 0.01
-    assert abs(s["activation_time_s"] - truth["activation_time_s"]) < 0.005
-    # the free vibration and the assumed k_GA give back the virtual subject's tendon
-    assert s["k_at_N_per_m"] == pytest.approx(truth["k_at_N_per_m"], rel=0.02)
-    on_disk = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert on_disk["body_mass_kg"] == pytest.approx(s["body_mass_kg"])
-    assert (tmp_path / "out" / "trajectory.npz").is_file()
 
 
 def _write(path, header, rows):
@@ -127,31 +87,43 @@ def test_bad_plate_files_are_named(tmp_path, kind, match):
     assert "plate.csv" in str(exc.value)
 
 
-def test_cli_analyze_bad_input_exits_2_and_writes_nothing(session, tmp_path, capsys):
-    d, _ = session
-    bad = tmp_path / "emg.csv"
-    bad.write_text("time_s,emg\n0,1\n")
-    out = tmp_path / "out"
-    rc = main(
-        [
-            "analyze",
-            "--plate",
-            str(d / "plate.csv"),
-            "--ankle",
-            str(d / "ankle.csv"),
-            "--emg",
-            str(bad),
-            "--out",
-            str(out),
-            "--no-progress",
-        ]
-    )
-    assert rc == 2
-    assert "emg.csv" in capsys.readouterr().err
-    assert not out.exists()
-    rc = main(["analyze", "--plate", "x.csv", "--ankle", "y", "--emg", "z", "--out", str(out)])
-    assert rc == 2 and not out.exists()
-    rc = main(["human-model", "--height-m", "3.5", "--out", str(out)])
-    assert rc == 2 and "height_m" in capsys.readouterr().err and not out.exists()
-    rc = main(["sweep", "--k-min", "-1", "--out", str(out)])
-    assert rc == 2 and "--k-min" in capsys.readouterr().err and not out.exists()
+def test_plate_of_a_constant_push_against_the_closed_form(tmp_path):
+    """Quiet stance, a constant net push P for tp, then flight at -m g: take-off speed
+    v = P tp / m, rise y = P tp^2 / (2 m), jump height y + v^2 / (2 g)."""
+    m, g, P, tp = 70.0, 9.81, 700.0, 0.2
+    t = np.round(np.arange(0.0, 2.5, 1e-3), 6)
+    v_to = P * tp / m
+    t_push, t_to = 1.0, 1.0 + tp
+    t_land = t_to + 2 * v_to / g
+    F = np.zeros_like(t)
+    F[(t >= t_push) & (t < t_to)] = P
+    F[(t >= t_to) & (t < t_land)] = -m * g
+    p = tmp_path / "plate.csv"
+    _write(p, "time_s,force_z_N", list(zip(t, F, strict=True)))
+    pa = analyze_plate(p, gravity_mps2=g)
+    assert pa.body_mass_kg == pytest.approx(m, rel=1e-9)
+    assert pa.movement_onset_s == pytest.approx(t_push, abs=1.5e-3)
+    assert pa.takeoff_time_s == pytest.approx(t_to, abs=1.5e-3)
+    assert pa.landing_time_s == pytest.approx(t_land, abs=1.5e-3)
+    h = P * tp**2 / (2 * m) + v_to**2 / (2 * g)
+    assert pa.jump_height_m == pytest.approx(h, abs=3e-3)  # step edges cost O(dt) in v
+
+
+def test_free_vibration_of_a_known_oscillator(tmp_path):
+    """A record of J x'' + B x' + K x = 0 gives back K and B (and k = K / r^2 along the tendon)."""
+    J, K, B, r = 0.05, 120.0, 0.3, 0.05
+    wn = np.sqrt(K / J)
+    zeta = B / (2 * np.sqrt(K * J))
+    wd = wn * np.sqrt(1 - zeta**2)
+    t = np.arange(0.0, 3.0, 1e-3)
+    x0 = 0.1
+    x = 0.02 + x0 * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    p = tmp_path / "vibration.csv"
+    _write(p, "time_s,angle_rad", list(zip(t, x, strict=True)))
+    v = analyze_vibration(p, J, r)
+    assert v.natural_frequency_Hz == pytest.approx(wn / (2 * np.pi), rel=1e-4)
+    assert v.damping_ratio == pytest.approx(zeta, rel=1e-3)
+    assert v.rotational_stiffness_Nm_per_rad == pytest.approx(K, rel=2e-4)
+    assert v.rotational_damping_Nm_s_per_rad == pytest.approx(B, rel=2e-3)
+    assert v.stiffness_N_per_m == pytest.approx(K / r**2, rel=2e-4)
+    assert v.fit_rms_rad < 1e-6

@@ -1,0 +1,50 @@
+"""The human commands of the CLI (human-model, simulate-human, analyze, sweep): bad input."""
+
+import pytest
+
+from jumpctl.cli.main import main
+from jumpctl.study.lab import render_session
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    d = tmp_path_factory.mktemp("session")
+    render_session(d, seed=3)
+    return d
+
+
+def test_cli_analyze_bad_input_exits_2_and_writes_nothing(session, tmp_path, capsys):
+    d = session
+    bad = tmp_path / "emg.csv"
+    bad.write_text("time_s,emg\n0,1\n")
+    out = tmp_path / "out"
+    rc = main(
+        ["analyze", "--plate", str(d / "plate.csv"), "--ankle", str(d / "ankle.csv")]
+        + ["--emg", str(bad), "--out", str(out), "--no-progress"]
+    )
+    assert rc == 2
+    assert "emg.csv" in capsys.readouterr().err
+    assert not out.exists()
+    rc = main(["analyze", "--plate", "x.csv", "--ankle", "y", "--emg", "z", "--out", str(out)])
+    assert rc == 2 and not out.exists()
+
+
+def test_human_model_and_sweep_bad_arguments_are_named(tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["human-model", "--height-m", "3.5", "--out", str(out)])
+    assert rc == 2 and "height_m" in capsys.readouterr().err and not out.exists()
+    rc = main(["sweep", "--k-min", "-1", "--out", str(out)])
+    assert rc == 2 and "--k-min" in capsys.readouterr().err and not out.exists()
+    rc = main(["simulate-human", "--k-at=-8e5", "--out", str(out)])
+    assert rc == 2 and "error" in capsys.readouterr().err and not out.exists()
+
+
+def test_simulate_human_writes_a_human_result(tmp_path):
+    from jumpctl.io.results import load_result
+
+    out = tmp_path / "h"
+    assert main(["simulate-human", "--k-at", "8e5", "--out", str(out)]) == 0
+    s, arrays = load_result(out)
+    assert s["model"] == "human"
+    assert (out / "human.urdf").is_file()
+    assert arrays["q"].shape[1] == 6

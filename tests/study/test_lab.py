@@ -1,0 +1,108 @@
+"""The virtual lab: rendered recordings match their truth record; the whole session pipeline."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from jumpctl.model.human import HumanLink, HumanSubject
+from jumpctl.study.lab import analyze_session, render_session
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    d = tmp_path_factory.mktemp("session")
+    truth = render_session(d, HumanSubject(1.80, 75.0), HumanLink(k_at_N_per_m=8e5), seed=3)
+    return d, truth
+
+
+def _read(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_rendered_files_have_the_documented_columns_and_rates(session):
+    d, truth = session
+    for name, header, rate in (
+        ("plate.csv", ["time_s", "force_z_N"], 1000.0),
+        ("emg.csv", ["time_s", "emg_V"], 1000.0),
+        ("ankle.csv", ["time_s", "ankle_z_m"], None),
+        ("vibration.csv", ["time_s", "angle_rad"], None),
+    ):
+        head, data = _read(d / name)
+        assert head == header, name
+        assert np.all(np.isfinite(data)), name
+        fs = 1.0 / np.median(np.diff(data[:, 0]))
+        assert fs >= 50.0, name
+        if rate is not None:
+            assert fs == pytest.approx(rate, rel=1e-6), name
+    on_disk = json.loads((d / "truth.json").read_text())
+    assert on_disk["body_mass_kg"] == pytest.approx(truth["body_mass_kg"], rel=1e-15)
+    assert on_disk["activation_time_s"] == pytest.approx(truth["activation_time_s"], rel=1e-15)
+
+
+def test_plate_flight_force_is_the_true_weight(session):
+    """Independent of the analysis code: the flat bottom of the plate force is -m g."""
+    d, truth = session
+    _, data = _read(d / "plate.csv")
+    F = data[:, 1]
+    flight = F < F.min() + 0.02 * abs(F.min())
+    assert flight.sum() > 100  # a real flight phase, > 0.1 s at 1 kHz
+    assert -np.median(F[flight]) / 9.81 == pytest.approx(truth["body_mass_kg"], rel=5e-3)
+
+
+def test_vibration_record_oscillates_at_the_true_frequency(session):
+    """Zero crossings of the free vibration about its rest angle, against the truth record."""
+    d, truth = session
+    _, data = _read(d / "vibration.csv")
+    t, x = data[:, 0], data[:, 1]
+    x = x - np.mean(x[-len(x) // 10 :])
+    n = len(x) // 2  # the first half, while the amplitude is well above the noise
+    s = np.sign(x[:n])
+    up = np.flatnonzero((s[:-1] < 0) & (s[1:] > 0))
+    period = np.median(np.diff(t[up]))
+    fd = truth["natural_frequency_Hz"] * math.sqrt(1 - truth["damping_ratio"] ** 2)
+    assert 1.0 / period == pytest.approx(fd, rel=0.02)
+
+
+@pytest.mark.slow
+def test_analyze_session_outputs(session, tmp_path):
+    d, truth = session
+    s = analyze_session(
+        d / "plate.csv",
+        d / "ankle.csv",
+        d / "emg.csv",
+        tmp_path / "out",
+        1.80,
+        vibration=d / "vibration.csv",
+        n_stiffness=3,
+        n_activation=4,
+        workers=1,
+        progress=False,
+    )
+    for key in (
+        "body_mass_kg",
+        "measured_jump_height_m",
+        "activation_time_s",
+        "knee_angle_at_activation_deg",
+        "simulated_jump_height_m",
+        "optimal_activation_time_s",
+        "optimal_knee_angle_deg",
+        "optimal_stiffness_N_per_m",
+        "optimal_jump_height_m",
+    ):
+        assert key in s and s[key] is not None and math.isfinite(s[key]), key
+    # the whole pipeline recovers the virtual subject
+    assert abs(s["body_mass_kg"] - truth["body_mass_kg"]) / truth["body_mass_kg"] < 0.005
+    assert abs(s["measured_jump_height_m"] - truth["jump_height_m"]) < 0.01
+    assert abs(s["activation_time_s"] - truth["activation_time_s"]) < 0.005
+    # the free vibration and the assumed k_GA give back the virtual subject's tendon
+    assert s["k_at_N_per_m"] == pytest.approx(truth["k_at_N_per_m"], rel=0.02)
+    on_disk = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert on_disk["body_mass_kg"] == pytest.approx(s["body_mass_kg"])
+    assert (tmp_path / "out" / "trajectory.npz").is_file()
