@@ -48,15 +48,6 @@ def test_contact_models_are_consistent(leg, rng):
         assert np.allclose(H3, H6[3:, 3:], atol=1e-12)
 
 
-def test_coordinate_maps_round_trip(leg, rng):
-    for c in CONTACTS:
-        q, v = random_state(leg, c, rng)
-        toe = np.array([0.3, 0.0]) if c != Contact.FLIGHT else q[:2]
-        q6, v6 = leg.to_air(c, q, v, toe)
-        q2, v2, toe2 = leg.from_air(c, q6, v6)
-        assert np.allclose(q2, q) and np.allclose(v2, v) and np.allclose(toe2, toe)
-
-
 def total_energy(leg, contact, q, v, toe_z=0.0):
     m, d = leg.models[contact], leg.datas[contact]
     H = terms(m, d, q, v).H

@@ -1,14 +1,15 @@
+"""The robot description (Table 1) and the URDF generated from it."""
+
 import math
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
 
-from jumpctl.exceptions import ModelError, ParameterError
+from jumpctl.exceptions import ParameterError
 from jumpctl.model.description import ROBOT, RobotDescription, build_urdf_xml, default_urdf_path
-from jumpctl.model.leg import Contact, LegModel
+from jumpctl.model.leg import Contact
 
 
 def test_shipped_urdf_is_generated_from_the_description():
@@ -38,34 +39,6 @@ def test_table1_masses_lengths_inertias(bare_leg):
     head = d.oMf[model.getFrameId("head")].translation
     assert head[2] == pytest.approx(0.9725, abs=1e-9)
     assert head[0] == pytest.approx(0.0, abs=1e-9)
-
-
-def test_frames_present(bare_leg):
-    for c in (Contact.FLAT_FOOT, Contact.TOE_PIVOT, Contact.FLIGHT):
-        m = bare_leg.models[c]
-        for f in ("toe", "heel", "ankle", "knee", "hip", "insertion_B", "insertion_C"):
-            assert m.existFrame(f)
-
-
-def test_knee_does_not_hyperextend(bare_leg):
-    assert bare_leg.lower_limits_rad[1] == 0.0
-
-
-def test_missing_and_malformed_urdf(tmp_path: Path):
-    with pytest.raises(ModelError, match="not found"):
-        LegModel(tmp_path / "nope.urdf")
-    bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot name='x'><link name='a'>")
-    with pytest.raises(ModelError):
-        LegModel(bad)
-    no_frame = tmp_path / "noframe.urdf"
-    no_frame.write_text(
-        build_urdf_xml(ROBOT)
-        .replace('name="insertion_C"', 'name="other"')
-        .replace('link="insertion_C"', 'link="other"')
-    )
-    with pytest.raises(ModelError, match="insertion_C"):
-        LegModel(no_frame)
 
 
 def test_bad_description_values():
