@@ -32,3 +32,24 @@ def jump_result_dir(tmp_path_factory, leg):
     d = tmp_path_factory.mktemp("jump")
     write_result(d, r.summary, r.arrays)
     return d
+
+
+@pytest.fixture(scope="session")
+def lab_session(tmp_path_factory):
+    """Recordings of one virtual subject and its truth record (read-only)."""
+    from jumpctl.model.human import HumanLink, HumanSubject
+    from jumpctl.study.lab import render_session
+
+    d = tmp_path_factory.mktemp("session")
+    truth = render_session(d, HumanSubject(1.80, 75.0), HumanLink(k_at_N_per_m=8e5), seed=3)
+    return d, truth
+
+
+@pytest.fixture(scope="session")
+def human_result_dir(tmp_path_factory):
+    """A simulated human jump written by the CLI (read-only: copy before writing)."""
+    from jumpctl.cli.main import main
+
+    d = tmp_path_factory.mktemp("human")
+    assert main(["simulate-human", "--k-at", "8e5", "--out", str(d)]) == 0
+    return d

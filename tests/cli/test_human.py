@@ -3,14 +3,11 @@
 import pytest
 
 from jumpctl.cli.main import main
-from jumpctl.study.lab import render_session
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    d = tmp_path_factory.mktemp("session")
-    render_session(d, seed=3)
-    return d
+@pytest.fixture
+def session(lab_session):
+    return lab_session[0]
 
 
 def test_cli_analyze_bad_input_exits_2_and_writes_nothing(session, tmp_path, capsys):
@@ -39,12 +36,10 @@ def test_human_model_and_sweep_bad_arguments_are_named(tmp_path, capsys):
     assert rc == 2 and "error" in capsys.readouterr().err and not out.exists()
 
 
-def test_simulate_human_writes_a_human_result(tmp_path):
+def test_simulate_human_writes_a_human_result(human_result_dir):
     from jumpctl.io.results import load_result
 
-    out = tmp_path / "h"
-    assert main(["simulate-human", "--k-at", "8e5", "--out", str(out)]) == 0
-    s, arrays = load_result(out)
+    s, arrays = load_result(human_result_dir)
     assert s["model"] == "human"
-    assert (out / "human.urdf").is_file()
+    assert (human_result_dir / "human.urdf").is_file()
     assert arrays["q"].shape[1] == 6

@@ -9,15 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from jumpctl.model.human import HumanLink, HumanSubject
-from jumpctl.study.lab import analyze_session, render_session
+from jumpctl.study.lab import analyze_session
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    d = tmp_path_factory.mktemp("session")
-    truth = render_session(d, HumanSubject(1.80, 75.0), HumanLink(k_at_N_per_m=8e5), seed=3)
-    return d, truth
+@pytest.fixture
+def session(lab_session):
+    return lab_session
 
 
 def _read(path):

@@ -5,16 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jumpctl.model.human import HumanLink, HumanSubject
 from jumpctl.study.lab import render_session
 from jumpctl.study.recordings import DataError, analyze_emg, analyze_plate, analyze_vibration
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    d = tmp_path_factory.mktemp("session")
-    truth = render_session(d, HumanSubject(1.80, 75.0), HumanLink(k_at_N_per_m=8e5), seed=3)
-    return d, truth
+@pytest.fixture
+def session(lab_session):
+    return lab_session
 
 
 def test_plate_mass_and_height_recovered(session):

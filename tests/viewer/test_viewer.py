@@ -104,11 +104,9 @@ def test_busy_port(jump_result_dir):
             JumpViewer(port=7311)
 
 
-@pytest.fixture(scope="module")
-def human_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("human")
-    assert main(["simulate-human", "--k-at", "8e5", "--out", str(d)]) == 0
-    return d
+@pytest.fixture
+def human_dir(human_result_dir):
+    return human_result_dir
 
 
 @pytest.mark.slow
