@@ -1,4 +1,4 @@
-"""The robot commands of the CLI: result contract, exit codes, nothing written on bad input."""
+"""The simulate command: result contract, exit codes, nothing written on bad input."""
 
 import json
 
@@ -97,11 +97,3 @@ def test_malformed_urdf(tmp_path, capsys):
     assert main(["simulate", "--urdf", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "bad.urdf" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
-
-
-def test_urdf_command_writes_the_shipped_description(tmp_path):
-    from jumpctl.model.description import default_urdf_path
-
-    out = tmp_path / "robot.urdf"
-    assert main(["urdf", "--out", str(out)]) == 0
-    assert out.read_text() == default_urdf_path().read_text()
