@@ -17,6 +17,7 @@ __all__ = [
     "SimulationError",
     "ResultFileError",
     "DataError",
+    "OutputError",
     "ViewerError",
     "OcpError",
 ]
@@ -68,6 +69,20 @@ class ResultFileError(JumpctlError):
     def __init__(self, message: str, path: str | None = None) -> None:
         self.path = path
         super().__init__(f"{path}: {message}" if path else message)
+
+
+class OutputError(JumpctlError):
+    """An output path cannot be written (or must not be): names the path and the reason.
+
+    Attributes:
+        path: The file or directory.
+        reason: Why (permissions, a file in the way, another kind of result, a full disk...).
+    """
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")
 
 
 class DataError(ParameterError):

@@ -15,10 +15,14 @@ import numpy as np
 from jumpctl.cli.common import (
     add_executor_flags,
     add_human_link_flags,
+    add_out_flag,
     add_subject_flags,
     executor_from_flag,
+    fill_subject_defaults,
     finite,
+    nonnegative_int,
     positive,
+    positive_int,
 )
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
@@ -35,7 +39,7 @@ def add_parsers(sub) -> None:
     """Register the human commands on the ``jumpctl`` sub-parser set."""
     h = sub.add_parser("human-model", help="write a subject-scaled human URDF (de Leva 1996)")
     add_subject_flags(h)
-    h.add_argument("--out", type=Path, required=True, help="output directory")
+    add_out_flag(h, None, "model")
 
     s = sub.add_parser("simulate-human", help="simulate a human countermovement jump (§2)")
     add_subject_flags(s)
@@ -49,7 +53,7 @@ def add_parsers(sub) -> None:
         metavar="DEG",
         help="activate when the extending knee reaches this flexion [deg]",
     )
-    s.add_argument("--out", type=Path, default=Path("runs/human"), help="output directory")
+    add_out_flag(s, "runs/human")
 
     y = sub.add_parser(
         "synth-session",
@@ -59,8 +63,10 @@ def add_parsers(sub) -> None:
     add_human_link_flags(y)
     y.set_defaults(k_at=8.0e5)
     y.add_argument("--activation-time", type=finite, default=0.675, help="activation instant [s]")
-    y.add_argument("--seed", type=int, default=0, help="noise seed")
-    y.add_argument("--out", type=Path, required=True, help="output directory")
+    y.add_argument(
+        "--seed", type=nonnegative_int, default=0, help="noise seed (default %(default)s)"
+    )
+    add_out_flag(y, None, "recordings")
 
     a = sub.add_parser("analyze", help="process one subject's recordings (§2.2) and optimise")
     a.add_argument("--plate", type=Path, required=True, help="force plate CSV (time_s, force_z_N)")
@@ -90,14 +96,19 @@ def add_parsers(sub) -> None:
         help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
     )
     add_executor_flags(a)
-    a.add_argument("--out", type=Path, required=True, help="output directory")
+    add_out_flag(a, None, "analysis")
 
     w = sub.add_parser("sweep", help="activation x tendon-stiffness study (Fig. 4)")
-    add_subject_flags(w)
+    add_subject_flags(w, fill=False)
     w.add_argument(
-        "--cohort", type=int, metavar="N", help="N virtual subjects from the chapter's spread"
+        "--cohort",
+        type=positive_int,
+        metavar="N",
+        help="N virtual subjects from the chapter's spread (instead of one subject)",
     )
-    w.add_argument("--seed", type=int, default=0, help="cohort seed (default %(default)s)")
+    w.add_argument(
+        "--seed", type=nonnegative_int, default=0, help="cohort seed (default %(default)s)"
+    )
     w.add_argument(
         "--k-min",
         type=finite,
@@ -114,7 +125,7 @@ def add_parsers(sub) -> None:
     )
     w.add_argument(
         "--n-k",
-        type=int,
+        type=positive_int,
         default=9,
         metavar="N",
         help="stiffness values, log spaced (default %(default)s); each subject's own k_AT is "
@@ -135,14 +146,37 @@ def add_parsers(sub) -> None:
         help="latest activation [s] (default %(default)s)",
     )
     w.add_argument(
-        "--n-t", type=int, default=13, metavar="N", help="activation instants (default %(default)s)"
+        "--n-t",
+        type=positive_int,
+        default=13,
+        metavar="N",
+        help="activation instants (default %(default)s)",
     )
     add_human_link_flags(w, k_at=False)
     add_executor_flags(w)
-    w.add_argument("--out", type=Path, required=True, help="output directory (resumable)")
+    add_out_flag(w, None, "sweep (resumable)")
 
 
 COMMANDS = ("human-model", "simulate-human", "synth-session", "analyze", "sweep")
+
+
+def prepare(a: argparse.Namespace) -> None:
+    """Check flags against each other before anything is computed.
+
+    Raises:
+        ParameterError: a value that cannot mean what was written, named by its flag.
+    """
+    if a.command == "sweep":
+        given = fill_subject_defaults(a)
+        if a.cohort is not None and given:
+            raise ParameterError(
+                "--cohort", a.cohort, f"draws its own subjects: drop {', '.join(given)}"
+            )
+    if a.command == "simulate-human":
+        if a.no_link and a.activation_knee_deg is not None:
+            raise ParameterError("--no-link", True, "cannot be combined with --activation-knee-deg")
+        if a.no_link and a.activation_time is not None:
+            raise ParameterError("--no-link", True, "cannot be combined with --activation-time")
 
 
 def run(a: argparse.Namespace) -> int:
@@ -169,7 +203,7 @@ def run(a: argparse.Namespace) -> int:
             "achilles_moment_arm_m": d.achilles_moment_arm_m,
         }
         atomic_write_text(Path(a.out) / "human_model.json", json.dumps(table, indent=2) + "\n")
-        print(f"wrote {path} ({d.mass_kg:.2f} kg, {subj.height_m:.3f} m)")
+        print(f"wrote {a.final_out / path.name} ({d.mass_kg:.2f} kg, {subj.height_m:.3f} m)")
         return 0
     if a.command == "simulate-human":
         from jumpctl.sim.human import HumanJumpConfig, human_leg, simulate_human
@@ -191,7 +225,7 @@ def run(a: argparse.Namespace) -> int:
         s = res.summary
         print(
             f"jump height {s['jump_height_m']:.4f} m, activation at "
-            f"{s['activation_knee_angle_deg'] or float('nan'):.1f} deg knee -> {out}"
+            f"{s['activation_knee_angle_deg'] or float('nan'):.1f} deg knee -> {a.final_out}"
         )
         return 0
     if a.command == "synth-session":
@@ -202,7 +236,7 @@ def run(a: argparse.Namespace) -> int:
             a.out, subj, HumanLink(a.k_ga, a.k_at, a.damping), a.activation_time, a.seed
         )
         print(
-            f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json into {a.out} "
+            f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json into {a.final_out} "
             f"(jump {truth['jump_height_m']:.3f} m, activation {truth['activation_time_s']:.3f} s)"
         )
         return 0
@@ -234,7 +268,7 @@ def run(a: argparse.Namespace) -> int:
             f"optimum {s['optimal_jump_height_m']:.3f} m at k_AT "
             f"{s['optimal_stiffness_N_per_m']:.3g} N/m",
         )
-        print(", ".join(parts) + f" -> {a.out}")
+        print(", ".join(parts) + f" -> {a.final_out}")
         return 0
     if a.command == "sweep":
         from jumpctl.study.sweep import SweepSpec, cohort, study
@@ -272,13 +306,14 @@ def run(a: argparse.Namespace) -> int:
                 executor=ex,
                 workers=a.workers,
                 progress=not a.no_progress,
+                force=a.force,
             )
         best = s["subjects"]
         print(
             f"{s['n_cases']} cases ({s['n_failed']} failed) in {s['wall_time_s']:.1f} s; optimal "
             f"k_AT {np.median([b['optimal_k_at_N_per_m'] for b in best]):.3g} N/m (median), "
             f"interior optima: activation {s['activation_optimum_interior_all']}, stiffness "
-            f"{s['stiffness_optimum_interior_all']} -> {a.out}"
+            f"{s['stiffness_optimum_interior_all']} -> {a.final_out}"
         )
         return 0
     raise ParameterError("command", a.command, "unknown")  # pragma: no cover

@@ -189,7 +189,10 @@ def _solve(a: argparse.Namespace) -> int:
 
         atomic_write_text(Path(a.out) / "human.urdf", leg.urdf_path.read_text())
     if failed is not None:
-        print(f"jumpctl: error: {failed} (saved to {a.out}, marked not optimal)", file=sys.stderr)
+        print(
+            f"jumpctl: error: {failed} (saved to {a.final_out}, marked not optimal)",
+            file=sys.stderr,
+        )
         return 1
     s = summary
     print(
@@ -202,7 +205,7 @@ def _solve(a: argparse.Namespace) -> int:
         + f"), replay {s['replay']['jump_height_m']:.4f} m, {s['solver']['status']} in "
         f"{s['solver']['iterations']} iterations; spread over {s['spread']['starts']} starts "
         f"{s['spread']['worst_jump_height_m']:.4f}..{s['spread']['best_jump_height_m']:.4f} m "
-        f"-> {a.out}"
+        f"-> {a.final_out}"
     )
     return 0
 
@@ -246,7 +249,7 @@ def _land(a: argparse.Namespace) -> int:
     if not sol.success:
         print(
             f"jumpctl: error: IPOPT did not find an optimal landing ({sol.status} after "
-            f"{sol.iterations} iterations; saved to {a.out}, marked not optimal)",
+            f"{sol.iterations} iterations; saved to {a.final_out}, marked not optimal)",
             file=sys.stderr,
         )
         return 1
@@ -255,7 +258,7 @@ def _land(a: argparse.Namespace) -> int:
         f"optimal landing: peak ground force {L['plan']['peak_grf_body_weights']:.2f} body "
         f"weights planned, {r['peak_grf_body_weights']:.2f} replayed; replay ends: {r['end']}"
         + (f" at {r['rest_time_s']:.3f} s" if r["rest_time_s"] is not None else "")
-        + f"; {sol.status} in {sol.iterations} iterations -> {a.out}"
+        + f"; {sol.status} in {sol.iterations} iterations -> {a.final_out}"
     )
     return 0
 

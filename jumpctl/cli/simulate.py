@@ -12,9 +12,10 @@ from jumpctl.cli.common import (
     add_friction_flag,
     add_out_flag,
     finite,
+    flags_named,
 )
 from jumpctl.control import JumpControllerParams
-from jumpctl.exceptions import ParameterError
+from jumpctl.exceptions import ParameterError, SimulationError
 from jumpctl.io.results import write_result
 from jumpctl.model.actuators import default_actuators
 from jumpctl.model.link import Activation, LinkParams
@@ -24,6 +25,10 @@ from jumpctl.sim.robot import SimulationConfig, simulate
 __all__ = ["COMMANDS", "add_parsers", "run", "actuators_from_args"]
 
 COMMANDS = ("simulate",)
+
+_LINK = LinkParams()
+#: the shortest push-off the controller's profile is defined for: 20 control periods [s]
+_MIN_PUSH_S = 0.02
 
 
 def add_parsers(sub) -> None:
@@ -35,16 +40,14 @@ def add_parsers(sub) -> None:
     s.add_argument(
         "--stiffness",
         type=finite,
-        default=LinkParams().stiffness_N_per_m,
         metavar="N_PER_M",
-        help="link stiffness [N/m] (default %(default)s)",
+        help=f"link stiffness [N/m] (default {_LINK.stiffness_N_per_m:g})",
     )
     s.add_argument(
         "--damping",
         type=finite,
-        default=LinkParams().damping_N_s_per_m,
         metavar="N_S_PER_M",
-        help="link damping [N s/m] (default %(default)s)",
+        help=f"link damping [N s/m] (default {_LINK.damping_N_s_per_m:g})",
     )
     act = s.add_mutually_exclusive_group()
     act.add_argument(
@@ -57,7 +60,8 @@ def add_parsers(sub) -> None:
         "--activation-knee-deg",
         type=finite,
         metavar="DEG",
-        help="activate the link when the knee extends through this flexion [deg] (default 40)",
+        help="activate the link when the knee extends through this flexion [deg] (default "
+        f"{math.degrees(Activation().knee_angle_rad):.0f})",
     )
     add_actuator_flags(s)
     s.add_argument(
@@ -90,7 +94,7 @@ def add_parsers(sub) -> None:
     add_friction_flag(s)
     s.add_argument("--max-time", type=finite, default=2.0, help="time limit [s] (default 2)")
     s.add_argument("--urdf", type=Path, help="robot URDF (default: the shipped one)")
-    add_out_flag(s, "runs/simulate")
+    add_out_flag(s, "runs/simulate (runs/simulate-no-link with --no-link)")
 
 
 def _config_from_args(a: argparse.Namespace) -> SimulationConfig:
@@ -147,12 +151,83 @@ def actuators_from_args(a: argparse.Namespace):
     )
 
 
-def run(a: argparse.Namespace) -> int:
-    """Run ``simulate``."""
+def prepare(a: argparse.Namespace) -> None:
+    """Check the flags against each other and fill in the defaults that depend on them.
+
+    Raises:
+        ParameterError: a value that cannot mean what was written, named by its flag.
+    """
+    link_flags = {
+        "--stiffness": a.stiffness,
+        "--damping": a.damping,
+        "--activation-time": a.activation_time,
+        "--activation-knee-deg": a.activation_knee_deg,
+    }
+    given = [f for f, v in link_flags.items() if v is not None]
+    if a.no_link and given:
+        raise ParameterError("--no-link", True, f"cannot be combined with {', '.join(given)}")
+    if a.out == Path("runs/simulate (runs/simulate-no-link with --no-link)"):
+        a.out = Path("runs/simulate-no-link" if a.no_link else "runs/simulate")
+    a.stiffness = _LINK.stiffness_N_per_m if a.stiffness is None else a.stiffness
+    a.damping = _LINK.damping_N_s_per_m if a.damping is None else a.damping
     if a.stiffness <= 0:
         raise ParameterError("--stiffness", a.stiffness, "must be > 0 [N/m]")
-    cfg = _config_from_args(a)
-    result = simulate(cfg)
-    out = write_result(a.out, result.summary, result.arrays)
-    print(f"{_one_line(result.summary)} -> {out}")
+    if a.damping < 0:
+        raise ParameterError("--damping", a.damping, "must be >= 0 [N s/m]")
+    if a.max_time <= 0:
+        raise ParameterError("--max-time", a.max_time, "must be > 0 [s]")
+    if a.activation_time is not None and not 0 <= a.activation_time < a.max_time:
+        raise ParameterError("--activation-time", a.activation_time, "must be in [0, --max-time)")
+    if a.activation_knee_deg is not None and not 0 < a.activation_knee_deg < a.squat_knee_deg:
+        raise ParameterError(
+            "--activation-knee-deg",
+            a.activation_knee_deg,
+            f"must be between 0 and the squat's knee flexion ({a.squat_knee_deg:g} deg): the "
+            "link engages when the extending knee passes it",
+        )
+    if a.push_duration is not None and not _MIN_PUSH_S <= a.push_duration <= a.max_time:
+        raise ParameterError(
+            "--push-duration", a.push_duration, f"must be in [{_MIN_PUSH_S}, --max-time] [s]"
+        )
+
+
+#: library field → the flag that sets it
+FIELDS = {
+    "stiffness_N_per_m": "--stiffness",
+    "damping_N_s_per_m": "--damping",
+    "torque_limit_Nm": "--torque-limit",
+    "ankle_torque_limit_Nm": "--ankle-torque-limit",
+    "supply_voltage_V": "--supply-voltage",
+    "knee_angle_rad": "--squat-knee-deg",
+    "trunk_pitch_rad": "--squat-trunk-deg",
+    "com_x_from_toe_m": "--squat-com-from-toe",
+    "push_duration_s": "--push-duration",
+    "activation_time_s": "--activation-time",
+    "activation_knee_angle_rad": "--activation-knee-deg",
+    "friction_coefficient": "--friction",
+    "max_time_s": "--max-time",
+}
+
+
+def run(a: argparse.Namespace) -> int:
+    """Run ``simulate``."""
+    with flags_named(a, FIELDS):
+        cfg = _config_from_args(a)
+        return _simulate(a, cfg)
+
+
+def _simulate(a: argparse.Namespace, cfg: SimulationConfig) -> int:
+    try:
+        result = simulate(cfg)
+    except SimulationError as exc:
+        if cfg.link is not None and "not finite" in str(exc):
+            raise ParameterError(
+                "--stiffness",
+                a.stiffness,
+                f"the simulation diverged ({exc}): a link this stiff vibrates faster than the "
+                f"integrator's {1e3 / (cfg.control_rate_Hz * cfg.substeps):.2f} ms step resolves",
+            ) from exc
+        raise
+    write_result(a.out, result.summary, result.arrays)
+    print(f"{_one_line(result.summary)} -> {a.final_out}")
     return 0

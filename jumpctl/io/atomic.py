@@ -12,10 +12,11 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "file_mode"]
+__all__ = ["atomic_write", "atomic_write_bytes", "atomic_write_text", "file_mode", "umask"]
 
 
-def _umask() -> int:
+def umask() -> int:
+    """The process's umask (read without changing it where the OS allows)."""
     try:  # Linux: read it without changing it (os.umask would, for an instant, process-wide)
         for line in Path("/proc/self/status").read_text().splitlines():
             if line.startswith("Umask:"):
@@ -29,7 +30,7 @@ def _umask() -> int:
 
 def file_mode() -> int:
     """The mode of a new regular file under the current umask (0o666 & ~umask)."""
-    return 0o666 & ~_umask()
+    return 0o666 & ~umask()
 
 
 def atomic_write(path: str | Path, writer: Callable[[str], None]) -> Path:

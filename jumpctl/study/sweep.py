@@ -36,8 +36,10 @@ import numpy as np
 
 from jumpctl.exceptions import JumpctlError, ParameterError, ResultFileError
 from jumpctl.io.atomic import atomic_write_text
+from jumpctl.io.resultdir import claim
 from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject
 from jumpctl.model.link import Activation
+from jumpctl.parallel import process_pool
 from jumpctl.sim.human import (
     CmjProfile,
     HumanJumpConfig,
@@ -337,7 +339,7 @@ def run_cases(
         if executor is None:
             n = workers or os.cpu_count() or 1
             if n > 1:
-                own = executor = cf.ProcessPoolExecutor(max_workers=n)
+                own = executor = process_pool(n)
         with open(path, "a") as fh:
 
             def record(row: dict) -> None:
@@ -521,16 +523,37 @@ def study(
     workers: int | None = None,
     progress: bool = True,
     references: Sequence[SampledTrajectory | None] | None = None,
+    force: bool = False,
 ) -> dict:
     """Run (or resume) a sweep; write its CSV files and ``summary.json`` into ``out_dir``.
 
     Files: ``cases.csv`` (every case), ``optimum.csv`` (best activation per stiffness),
-    ``cohort.csv`` (Fig. 4: own and optimal stiffness and heights per subject).
+    ``cohort.csv`` (Fig. 4: own and optimal stiffness and heights per subject). The directory
+    is held for the run (:func:`jumpctl.io.resultdir.claim`): a second writer is refused.
+
+    Args:
+        subjects: The subjects.
+        spec: The grid of activation instants and stiffnesses.
+        out_dir: Result directory (resumable).
+        own_k_at_N_per_m: Each subject's own tendon stiffness (adds a row of cases) [N/m].
+        executor: Any ``concurrent.futures``-style executor (None: a process pool).
+        workers: Worker processes of the default pool.
+        progress: Draw a progress bar on stderr.
+        references: Per subject, a measured COG reference instead of the virtual profile.
+        force: Replace a directory that holds another kind of result (or another grid).
 
     Raises:
         ParameterError: ``out_dir`` holds a sweep of another grid.
+        OutputError: ``out_dir`` cannot be written, holds another kind of result, or another
+            run is writing into it.
     """
-    out = Path(out_dir)
+    with claim(out_dir, "sweep", force=force) as out:
+        return _study(subjects, spec, out, own_k_at_N_per_m, executor, workers, progress,
+                      references, force)  # fmt: skip
+
+
+def _study(subjects, spec, out: Path, own_k_at_N_per_m, executor, workers, progress, references,
+           force: bool) -> dict:  # fmt: skip
     meta = {
         "spec": spec.to_json(),
         "subjects": [asdict(s) for s in subjects],
@@ -546,11 +569,26 @@ def study(
         except json.JSONDecodeError as exc:
             raise ResultFileError(f"corrupt JSON ({exc})", str(meta_path)) from exc
         if json.loads(json.dumps(meta)) != old:
-            raise ParameterError(
-                "out", str(out), "holds a sweep of another grid or cohort (use a new directory)"
-            )
+            if not force:
+                raise ParameterError(
+                    "--out",
+                    str(out),
+                    "holds a sweep of another grid or cohort (use a new directory, or --force "
+                    "to replace it)",
+                )
+            for f in out.iterdir():
+                if f.is_file():
+                    f.unlink()
+            write_json_atomic(meta_path, meta)
     else:
-        out.mkdir(parents=True, exist_ok=True)
+        if (out / "cases.csv").exists() and not force:
+            raise ParameterError(
+                "--out",
+                str(out),
+                "has a cases.csv without its sweep_spec.json: its rows cannot be matched to "
+                "this grid (use a new directory, or --force to replace it)",
+            )
+        (out / "cases.csv").unlink(missing_ok=True)
         write_json_atomic(meta_path, meta)
     cases = cases_for(subjects, spec, own_k_at_N_per_m, references)
     t0 = time.perf_counter()

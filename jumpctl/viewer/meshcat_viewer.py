@@ -16,6 +16,9 @@ Example (also in Jupyter, where ``viewer.jupyter_cell()`` shows the scene inline
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -58,14 +61,17 @@ GRF_SCALE_M_PER_N = 1.0 / 400.0
 
 
 def start_server(
-    port: int | None = None, timeout_s: float = 20.0
+    port: int | None = None, timeout_s: float = 20.0, host: str = "127.0.0.1"
 ) -> tuple[subprocess.Popen, str, str]:
     """Start a meshcat server process; returns (process, zmq_url, web_url).
+
+    The server listens on ``host`` only (default: this machine) and ends with this process.
 
     Raises:
         ViewerError: the port is busy or the server did not start.
     """
-    args = [sys.executable, "-u", "-m", "jumpctl.viewer._server"]
+    args = [sys.executable, "-u", "-m", "jumpctl.viewer._server", "--host", host]
+    args += ["--parent", str(os.getpid())]
     if port is not None:
         if not (isinstance(port, int) and 0 < port < 65536):
             raise ParameterError("port", port, "must be an integer in 1..65535")
@@ -154,7 +160,9 @@ class JumpViewer:
         self._server = None
         if visualizer is None:
             self._server, zmq_url, self.web_url = start_server(port)
-            visualizer = meshcat.Visualizer(zmq_url=zmq_url)
+            atexit.register(self.close)  # no server left behind by a script that forgets
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
+                visualizer = meshcat.Visualizer(zmq_url=zmq_url)
         else:
             self.web_url = visualizer.url()
         self.vis = visualizer
@@ -178,11 +186,12 @@ class JumpViewer:
         return cls(MODEL_URDFS[summary["model"]](result_dir), **kwargs), summary, arrays
 
     def close(self) -> None:
-        """Stop the server this viewer started (if any)."""
+        """Stop the server this viewer started (if any); also runs at interpreter exit."""
         if self._server is not None:
             self._server.kill()
             self._server.wait(timeout=5)
             self._server = None
+            atexit.unregister(self.close)
 
     def __enter__(self) -> JumpViewer:
         return self

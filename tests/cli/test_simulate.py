@@ -58,16 +58,23 @@ def test_no_link_flag(tmp_path):
         assert np.all(z["link_force_N"] == 0.0)
 
 
-FAST_BAD = [
-    (["--stiffness", "-5"], "stiffness"),
-    (["--torque-limit", "0"], "torque_limit"),
+FAST_BAD = [  # the message names the flag the user typed
+    (["--stiffness", "-5"], "--stiffness"),
+    (["--torque-limit", "0"], "--torque-limit"),
     (["--urdf", "missing.urdf"], "missing.urdf"),
-    (["--squat-knee-deg", "200"], "knee_angle_rad"),
-    (["--push-duration", "-1"], "push_duration_s"),
+    (["--squat-knee-deg", "200"], "--squat-knee-deg"),
+    (["--push-duration", "-1"], "--push-duration"),
+    (["--push-duration", "1e-9"], "--push-duration"),
+    (["--no-link", "--stiffness", "5000"], "--no-link"),
+    (["--activation-knee-deg", "500"], "--activation-knee-deg"),
+    (["--activation-time", "-1"], "--activation-time"),
+    (["--damping", "-1"], "--damping"),
+    (["--friction", "0"], "--friction"),
 ]
 SLOW_BAD = [  # found only by simulating
-    (["--activation-time", "1.5"], "activation_time_s"),
+    (["--activation-time", "1.5"], "--activation-time"),
     (["--torque-limit", "3"], "cannot jump"),
+    (["--stiffness", "1e300"], "--stiffness"),
 ]
 
 
