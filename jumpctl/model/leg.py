@@ -22,6 +22,8 @@ separately (dynamics are invariant to a translation). :meth:`LegModel.to_air` an
 from __future__ import annotations
 
 import enum
+import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +34,7 @@ import pinocchio as pin
 from jumpctl.exceptions import ModelError, ParameterError
 from jumpctl.model.description import default_urdf_path
 
-__all__ = ["Contact", "LegModel", "ACTUATED_JOINTS", "REQUIRED_FRAMES"]
+__all__ = ["Contact", "LegModel", "ACTUATED_JOINTS", "REQUIRED_FRAMES", "check_urdf"]
 
 ACTUATED_JOINTS: tuple[str, ...] = ("ankle", "knee", "hip")
 REQUIRED_FRAMES: tuple[str, ...] = ("toe", "heel", "insertion_B", "insertion_C", "trunk")
@@ -77,6 +79,93 @@ def _root_joint(contact: Contact):
     return None
 
 
+def _number(el, attr: str, path: Path, where: str) -> float:
+    text = el.get(attr)
+    try:
+        x = float(text)
+    except (TypeError, ValueError):
+        raise ModelError(f"{where}: {attr}={text!r} is not a number", str(path)) from None
+    if not math.isfinite(x):
+        raise ModelError(f"{where}: {attr}={text!r} is not finite", str(path))
+    return x
+
+
+def check_urdf(path: Path) -> None:
+    """Refuse a URDF this model cannot mean: named by file, element and attribute.
+
+    Every ``<inertial>``: a finite mass > 0 and a finite inertia tensor that is positive
+    definite and satisfies the triangle inequalities of a rigid body. Each actuated joint
+    (ankle, knee, hip): ``type="revolute"``, its axis along ±y (the sagittal plane), finite
+    limits with lower < upper. (Whether the chain and its frames are there is checked when
+    Pinocchio has read the file.)
+
+    Raises:
+        ModelError: the first implausible element.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ModelError(f"malformed XML ({exc})", str(path)) from exc
+    for link in root.iter("link"):
+        name = link.get("name", "?")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"link '{name}'"
+        mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
+        if mass_el is None or inertia_el is None:
+            raise ModelError(f"{where}: <inertial> needs <mass> and <inertia>", str(path))
+        m = _number(mass_el, "value", path, f"{where} <mass>")
+        if m <= 0:
+            raise ModelError(f"{where} <mass>: value={m:g} must be > 0 [kg]", str(path))
+        c = {k: _number(inertia_el, k, path, f"{where} <inertia>") for k in _INERTIA_KEYS}
+        inertia = np.array(
+            [
+                [c["ixx"], c["ixy"], c["ixz"]],
+                [c["ixy"], c["iyy"], c["iyz"]],
+                [c["ixz"], c["iyz"], c["izz"]],
+            ]
+        )
+        ev = np.linalg.eigvalsh(inertia)
+        if ev[0] <= 0 or ev[2] > ev[0] + ev[1] + 1e-12 * ev[2]:
+            raise ModelError(
+                f"{where} <inertia>: principal moments {ev.round(9).tolist()} kg m^2 are not "
+                "those of a rigid body (each > 0, none above the sum of the other two)",
+                str(path),
+            )
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    for name in ACTUATED_JOINTS:
+        j = joints.get(name)
+        if j is None:
+            raise ModelError(f"joint '{name}' missing", str(path))
+        where = f"joint '{name}'"
+        if j.get("type") != "revolute":
+            raise ModelError(
+                f"{where}: type={j.get('type')!r} must be 'revolute' (with limits)", str(path)
+            )
+        axis = j.find("axis")
+        text = axis.get("xyz", "1 0 0") if axis is not None else "1 0 0"  # URDF's default
+        try:
+            xyz = np.array([float(x) for x in text.split()])
+        except ValueError:
+            xyz = np.zeros(0)
+        norm = float(np.linalg.norm(xyz)) if xyz.shape == (3,) else 0.0
+        if norm == 0.0 or not np.allclose(np.abs(xyz) / norm, [0.0, 1.0, 0.0]):
+            raise ModelError(f"{where} <axis>: xyz={text!r} must be along +-y", str(path))
+        lim = j.find("limit")
+        if lim is None:
+            raise ModelError(f"{where}: <limit> missing", str(path))
+        lo = _number(lim, "lower", path, f"{where} <limit>")
+        hi = _number(lim, "upper", path, f"{where} <limit>")
+        if not lo < hi:
+            raise ModelError(
+                f"{where} <limit>: lower={lo:g} must be below upper={hi:g} [rad]", str(path)
+            )
+
+
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
 def _load(urdf: Path, contact: Contact) -> pin.Model:
     root = _root_joint(contact)
     try:
@@ -107,6 +196,7 @@ class LegModel:
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
         if not path.is_file():
             raise ModelError("URDF file not found", str(path))
+        check_urdf(path)
         self.urdf_path = path
         self.models: dict[Contact, pin.Model] = {}
         self.datas: dict[Contact, pin.Data] = {}
