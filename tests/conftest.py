@@ -48,7 +48,7 @@ def lab_session(tmp_path_factory):
 @pytest.fixture(scope="session")
 def human_result_dir(tmp_path_factory):
     """A simulated human jump written by the CLI (read-only: copy before writing)."""
-    from jumpctl.cli.main import main
+    from jumpctl.cli.app import main
 
     d = tmp_path_factory.mktemp("human")
     assert main(["simulate-human", "--k-at", "8e5", "--out", str(d)]) == 0

@@ -16,7 +16,7 @@ __all__ = ["main", "build_parser"]
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``jumpctl`` command line; returns the exit status."""
     try:
-        from jumpctl.cli.main import main as run
+        from jumpctl.cli.app import main as run
     except KeyboardInterrupt:
         print("\njumpctl: interrupted", file=sys.stderr)
         return 130
@@ -25,7 +25,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def __getattr__(name: str) -> Any:
     if name == "build_parser":
-        from jumpctl.cli.main import build_parser
+        from jumpctl.cli.app import build_parser
 
         return build_parser
     raise AttributeError(f"module 'jumpctl.cli' has no attribute {name!r}")

@@ -24,6 +24,8 @@ __all__ = [
     "load_result",
     "REQUIRED_ARRAYS",
     "REQUIRED_SUMMARY_KEYS",
+    "SUMMARY_TYPES",
+    "ARRAY_SHAPES",
     "to_jsonable",
 ]
 
@@ -52,6 +54,50 @@ REQUIRED_SUMMARY_KEYS = (
     "mass_kg",
     "gravity_mps2",
 )
+
+
+#: the type of each required summary key (``number``: int or float, not bool)
+SUMMARY_TYPES: dict[str, tuple[str, ...]] = {
+    "model": ("str",),
+    "link_enabled": ("bool",),
+    "stiffness_N_per_m": ("number", "null"),
+    "activation_time_s": ("number", "null"),
+    "takeoff_time_s": ("number", "null"),
+    "jump_height_m": ("number", "null"),
+    "flight_height_m": ("number", "null"),
+    "com_rise_from_start_m": ("number", "null"),
+    "max_abs_torque_Nm": ("dict of numbers",),  # null: not finite
+    "positive_work_J": ("dict of numbers",),
+    "mass_kg": ("positive number",),
+    "gravity_mps2": ("positive number",),
+}
+#: columns of each required array (None: one value per sample)
+ARRAY_SHAPES: dict[str, int | None] = {
+    "q": 6,
+    "v": 6,
+    "tau": 3,
+    "phase": None,
+    "link_force_N": None,
+    "com_position": 2,
+    "com_velocity": 2,
+    "grf": 2,
+}
+
+
+def _is(val: Any, kind: str) -> bool:
+    number = isinstance(val, (int, float)) and not isinstance(val, bool)
+    return {
+        "str": isinstance(val, str),
+        "bool": isinstance(val, bool),
+        "null": val is None,
+        "number": number and math.isfinite(val),
+        "positive number": number and math.isfinite(val) and val > 0,
+        "dict of numbers": isinstance(val, dict)
+        and all(
+            x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+            for x in val.values()
+        ),
+    }[kind]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -132,6 +178,12 @@ def load_result(result_dir: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     missing = [k for k in REQUIRED_SUMMARY_KEYS if k not in summary]
     if missing:
         raise ResultFileError(f"summary lacks keys {missing}", str(sj))
+    for key, kinds in SUMMARY_TYPES.items():
+        val = summary.get(key)
+        ok = any(_is(val, k) for k in kinds)
+        if not ok:
+            want = " or ".join(kinds)
+            raise ResultFileError(f"key '{key}' is {val!r}, expected {want}", str(sj))
     try:
         with np.load(tz, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
@@ -140,8 +192,19 @@ def load_result(result_dir: str | Path) -> tuple[dict, dict[str, np.ndarray]]:
     missing = [k for k in REQUIRED_ARRAYS if k not in arrays]
     if missing:
         raise ResultFileError(f"trajectory lacks arrays {missing}", str(tz))
-    n = arrays["t"].shape[0]
-    bad = [k for k in REQUIRED_ARRAYS if arrays[k].shape[0] != n]
-    if bad:
-        raise ResultFileError(f"arrays {bad} do not match the length of t ({n})", str(tz))
+    t = arrays["t"]
+    if t.ndim != 1 or t.shape[0] < 2:
+        raise ResultFileError(f"array 't' has shape {t.shape}, expected (n,) with n >= 2", str(tz))
+    n = t.shape[0]
+    for k, cols in ARRAY_SHAPES.items():
+        arr = arrays[k]
+        want = (n,) if cols is None else (n, cols)
+        if arr.shape != want:
+            raise ResultFileError(
+                f"array '{k}' has shape {arr.shape}, expected {want} (t has {n} samples)", str(tz)
+            )
+        if not np.issubdtype(arr.dtype, np.number) and arr.dtype != np.bool_:
+            raise ResultFileError(f"array '{k}' is not numeric ({arr.dtype})", str(tz))
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ResultFileError("array 't' is not finite and non-decreasing", str(tz))
     return summary, arrays

@@ -53,10 +53,10 @@ def _shade(ax, t: np.ndarray, phase: np.ndarray) -> None:
             start = i
 
 
-def _save(fig, path: Path) -> None:
+def _png(fig) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    atomic_write_bytes(path, buf.getvalue())
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")  # keeps labels and legends
+    return buf.getvalue()
 
 
 def _torque_limits(summary: dict, v: np.ndarray) -> list[tuple[np.ndarray, np.ndarray] | None]:
@@ -84,6 +84,11 @@ def write_report(result_dir: str | Path) -> list[Path]:
     d = Path(result_dir)
     summary, a = load_result(d)
     plt = _plt()
+    pngs: dict[Path, bytes] = {}  # rendered first, written last: a failure leaves no figure
+
+    def _save(fig, path: Path) -> None:
+        pngs[path] = _png(fig)
+
     t, q, v, phase = a["t"], a["q"], a["v"], a["phase"]
     fly = phase <= 2
     written = []
@@ -126,7 +131,7 @@ def write_report(result_dir: str | Path) -> list[Path]:
             ax.plot(t, limits[j][0], "r--", lw=0.8, label="limits")
             ax.plot(t, limits[j][1], "r--", lw=0.8)
         ax.set_ylabel(f"{n} [N m]")
-    axes[0].legend(fontsize=8, ncol=3)
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # off the lines
     written.append(d / "torques.png")
     _save(fig, written[-1])
     plt.close(fig)
@@ -158,7 +163,7 @@ def write_report(result_dir: str | Path) -> list[Path]:
 
     fig, axes = fig_axes(2, "Centre of mass")
     axes[0].plot(t, a["com_position"][:, 1], label="COM z")
-    if "com_height_ref_m" in a:
+    if "com_height_ref_m" in a and np.isfinite(a["com_height_ref_m"]).any():
         axes[0].plot(t, a["com_height_ref_m"], "k:", label="reference")
     axes[0].set_ylabel("height [m]")
     axes[0].legend(fontsize=8)
@@ -186,6 +191,8 @@ def write_report(result_dir: str | Path) -> list[Path]:
     _save(fig, written[-1])
     plt.close(fig)
 
+    for path, data in pngs.items():
+        atomic_write_bytes(path, data)
     written += _write_page(d, summary)
     return written
 

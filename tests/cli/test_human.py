@@ -2,7 +2,7 @@
 
 import pytest
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 
 
 @pytest.fixture

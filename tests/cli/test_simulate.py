@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.io.results import REQUIRED_ARRAYS, REQUIRED_SUMMARY_KEYS, load_result
 from jumpctl.model.leg import Contact, LegModel
 

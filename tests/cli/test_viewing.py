@@ -1,6 +1,6 @@
 """The viewing commands (view, report, urdf) beyond what tests/viewer and tests/report cover."""
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 
 
 def test_urdf_command_writes_the_shipped_description(tmp_path):

@@ -24,6 +24,8 @@ def _arrays(rng):
     a = {k: rng.normal(size=(N, 2)) for k in REQUIRED_ARRAYS}
     a["q"] = rng.normal(size=(N, 6))
     a["tau"] = rng.normal(size=(N, 3))
+    a["t"] = np.linspace(0.0, 0.6, N)
+    a["v"] = rng.normal(size=(N, 6))
     a["phase"] = np.array([0, 0, 1, 1, 2, 2, 3], dtype=np.int64)
     a["link_force_N"] = np.abs(rng.normal(size=N)).astype(np.float32)
     a["saturated"] = rng.normal(size=(N, 3)) > 0
@@ -37,8 +39,8 @@ def _summary():
         link_enabled=np.bool_(True),
         jump_height_m=np.float64(0.123456789012345),
         activation_time_s=float("nan"),  # never activated: written as null
-        max_abs_torque_Nm=np.array([1.5, 2.5, np.inf]),
-        positive_work_J=np.float32(2.5),
+        max_abs_torque_Nm={"ankle": 1.5, "knee": 2.5, "hip": np.inf},
+        positive_work_J={"ankle": np.float32(2.5), "knee": 0.0, "hip": 0.0},
         extra={"n": np.int64(3), "pair": (1, 2)},
     )
     return s
@@ -62,7 +64,7 @@ def test_round_trip_preserves_values_and_dtypes(written):
     assert s["link_enabled"] is True
     assert s["jump_height_m"] == 0.123456789012345  # full double precision, not rounded
     assert s["activation_time_s"] is None
-    assert s["max_abs_torque_Nm"] == [1.5, 2.5, None]
+    assert s["max_abs_torque_Nm"] == {"ankle": 1.5, "knee": 2.5, "hip": None}
     assert s["extra"] == {"n": 3, "pair": [1, 2]}
     assert sorted(p.name for p in d.iterdir()) == ["summary.json", "trajectory.npz"]
 
@@ -150,8 +152,32 @@ def test_missing_or_mismatched_arrays_are_named(written):
     with pytest.raises(ResultFileError, match="grf"):
         load_result(d)
     write_result(d, summary, dict(arrays, tau=arrays["tau"][:-1]))
-    with pytest.raises(ResultFileError, match=r"tau.*length of t \(7\)"):
+    with pytest.raises(ResultFileError, match=r"'tau' has shape \(6, 3\), expected \(7, 3\)"):
         load_result(d)
+
+
+BAD_READBACK = [  # (what the file holds instead, the key the error must name)
+    (lambda s, a: s.update(model=["biarticular_leg"]), "'model'"),
+    (lambda s, a: s.update(mass_kg="heavy"), "'mass_kg'"),
+    (lambda s, a: s.update(mass_kg=-1.0), "'mass_kg'"),
+    (lambda s, a: s.update(link_enabled="yes"), "'link_enabled'"),
+    (lambda s, a: s.update(max_abs_torque_Nm=3.0), "'max_abs_torque_Nm'"),
+    (lambda s, a: a.update(t=np.float64(0.0)), "'t'"),
+    (lambda s, a: a.update({k: v[:0] for k, v in a.items()}), "'t'"),
+    (lambda s, a: a.update(q=a["q"][:, 0]), "'q'"),
+    (lambda s, a: a.update(t=a["t"][::-1].copy()), "non-decreasing"),
+    (lambda s, a: a.update(phase=np.array(["x"] * N)), "'phase'"),
+]
+
+
+@pytest.mark.parametrize("spoil, key", BAD_READBACK)
+def test_result_of_wrong_types_or_shapes_is_refused_naming_file_and_key(tmp_path, rng, spoil, key):
+    summary, arrays = _summary(), _arrays(rng)
+    spoil(summary, arrays)
+    d = write_result(tmp_path / "run", summary, arrays)
+    with pytest.raises(ResultFileError, match=key) as info:
+        load_result(d)
+    assert ("summary.json" in str(info.value)) or ("trajectory.npz" in str(info.value))
 
 
 def test_missing_files_and_directories(tmp_path, written):

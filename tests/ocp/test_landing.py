@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 from jumpctl.ocp.landing import LandingOcp, LandingSettings, land_jump, landing_start
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.control import TrajectoryTracker
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import load_result

@@ -6,7 +6,7 @@ from jumpctl.ocp.jump import JumpOcpSettings
 from jumpctl.ocp.multistart import SerialExecutor, solve_jump
 from jumpctl.ocp.replay import dynamics_gaps
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.actuators import default_actuators
 

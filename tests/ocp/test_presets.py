@@ -3,7 +3,7 @@
 import pytest
 from jumpctl.ocp.presets import default_layouts, jump_setup
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.exceptions import ParameterError
 
 

@@ -51,7 +51,9 @@ def _synthetic(d, **summary):
         link_force_N=np.maximum(0.0, np.sin(8 * t)) * 100,
     )
     s = {k: 0.0 for k in REQUIRED_SUMMARY_KEYS}
+    zero = {"ankle": 0.0, "knee": 0.0, "hip": 0.0}
     s.update(model="biarticular_leg", link_enabled=True, mass_kg=4.426, gravity_mps2=9.81)
+    s.update(max_abs_torque_Nm=zero, positive_work_J=zero)
     s.update(summary)
     write_result(d, s, arrays)
     return d
@@ -64,7 +66,10 @@ def _md_table(text):
 def test_page_shows_the_summary_numbers_to_four_digits_escaped(tmp_path):
     model = "<script>alert(1)</script>"
     d = _synthetic(
-        tmp_path / "r", jump_height_m=0.123456789, positive_work_J=12345.678, model=model
+        tmp_path / "r",
+        jump_height_m=0.123456789,
+        positive_work_J={"ankle": 12345.678, "knee": 0.5, "hip": 0.25},
+        model=model,
     )
     write_report(d)
     md = (d / "report.md").read_text()
@@ -72,7 +77,7 @@ def test_page_shows_the_summary_numbers_to_four_digits_escaped(tmp_path):
     for key in REQUIRED_SUMMARY_KEYS:
         assert key in table, key
     assert float(table["jump_height_m"]) == pytest.approx(0.123456789, rel=5e-4)
-    assert float(table["positive_work_J"]) == pytest.approx(12345.678, rel=5e-4)
+    assert table["positive_work_J"] == "ankle 1.235e+04, knee 0.5, hip 0.25"
     page = (d / "report.html").read_text()
     assert "<script>" not in page and "&lt;script&gt;" in page
     for f in FIGURES:

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.exceptions import ResultFileError
 from jumpctl.report.sweep import is_sweep_dir, write_sweep_report
 

@@ -302,7 +302,7 @@ def test_diverging_run_is_a_simulation_error_and_a_failed_case(monkeypatch):
 
 
 def test_cli_sweep_on_a_named_executor(tmp_path, capsys):
-    from jumpctl.cli.main import main
+    from jumpctl.cli.app import main
 
     out = tmp_path / "s"
     args = ["sweep", "--n-k", "3", "--n-t", "3", "--no-progress"]

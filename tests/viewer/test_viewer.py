@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jumpctl.cli.main import main
+from jumpctl.cli.app import main
 from jumpctl.exceptions import ResultFileError
 from jumpctl.viewer.meshcat_viewer import JumpViewer, ViewerError, _segment_transform, load_checked
 
