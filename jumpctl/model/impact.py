@@ -15,7 +15,13 @@ import pinocchio as pin
 
 from jumpctl.model.leg import Contact, LegModel
 
-__all__ = ["impact_velocity_change", "TOE_SELECTION", "toe_impact", "heel_strike"]
+__all__ = [
+    "impact_velocity_change",
+    "TOE_SELECTION",
+    "touchdown_impact",
+    "toe_impact",
+    "heel_strike",
+]
 
 #: Eq. (19): selects the toe's x and z among the air coordinates (toe x, toe z, pitch, joints).
 TOE_SELECTION = np.array([[1.0, 0, 0, 0, 0, 0], [0, 1.0, 0, 0, 0, 0]])
@@ -37,23 +43,50 @@ def _kinetic(H: np.ndarray, v: np.ndarray) -> float:
     return 0.5 * float(v @ H @ v)
 
 
-def toe_impact(leg: LegModel, q6: np.ndarray, v6: np.ndarray) -> dict:
-    """The toe's touchdown impact, eqs. (18)–(19), in the air model.
+def touchdown_impact(leg: LegModel, q6: np.ndarray, v6: np.ndarray, point: str = "toe") -> dict:
+    """The touchdown impact of the toe or the heel, eq. (18), in the air model.
 
-    Returns a dict: ``v6`` after the impact (toe at rest), the impulse on the toe
-    ``impulse_Ns`` (x, z) [N·s], the kinetic energy before and the energy lost [J].
+    The constraint rows S are the contact point's (x, z) Jacobian (for the toe they are eq. 19,
+    the first two air coordinates); the point stops.
+
+    Args:
+        leg: Leg model.
+        q6: Air configuration at the touchdown.
+        v6: Air velocity just before it.
+        point: ``"toe"`` or ``"heel"``.
+
+    Returns:
+        A dict: ``v6`` after the impact (point at rest), the impulse on the point
+        ``impulse_Ns`` (x, z) [N·s], the kinetic energy before and the energy lost [J].
     """
     air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+    frames = leg.frames[Contact.FLIGHT]
+    if point not in ("toe", "heel"):
+        raise ValueError(f"point must be 'toe' or 'heel', not {point!r}")
+    fid = frames.toe if point == "toe" else frames.heel
+    pin.computeJointJacobians(air, d, q6)
+    S = pin.getFrameJacobian(air, d, fid, pin.LOCAL_WORLD_ALIGNED)[[0, 2]]
     H = pin.crba(air, d, q6)
-    S = np.eye(6)[:2]  # eq. (19): the toe's x and z are the first two air coordinates
+    H = np.triu(H) + np.triu(H, 1).T
     v_after = v6 + impact_velocity_change(H, S, -S @ v6)
-    impulse = (H @ (v_after - v6))[:2]
+    # the impulse Λ on the point: H Δq̇ = Sᵀ Λ, so Λ = (S Sᵀ)⁻¹ S H Δq̇ (for the toe, S Sᵀ = I
+    # and Λ is the root rows of H Δq̇)
+    impulse = np.linalg.solve(S @ S.T, S @ (H @ (v_after - v6)))
     return {
         "v6": v_after,
         "impulse_Ns": impulse,
         "energy_before_J": _kinetic(H, v6),
         "energy_lost_J": _kinetic(H, v6) - _kinetic(H, v_after),
     }
+
+
+def toe_impact(leg: LegModel, q6: np.ndarray, v6: np.ndarray) -> dict:
+    """The toe's touchdown impact, eqs. (18)–(19): :func:`touchdown_impact` at the toe.
+
+    Returns a dict: ``v6`` after the impact (toe at rest), the impulse on the toe
+    ``impulse_Ns`` (x, z) [N·s], the kinetic energy before and the energy lost [J].
+    """
+    return touchdown_impact(leg, q6, v6, "toe")
 
 
 def heel_strike(leg: LegModel, q4: np.ndarray, v4: np.ndarray) -> dict:

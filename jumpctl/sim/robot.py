@@ -30,14 +30,21 @@ import pinocchio as pin
 
 from jumpctl.control.base import Mode
 from jumpctl.control.squat_jump import JumpControllerParams, SquatJumpController
-from jumpctl.exceptions import ParameterError, SimulationError
+from jumpctl.exceptions import ParameterError
 from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.dynamics import com_state, ground_wrench, joint_stop_deceleration
-from jumpctl.model.impact import heel_strike, impact_velocity_change
+from jumpctl.model.impact import touchdown_impact
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation, LinkParams
 from jumpctl.model.posture import SquatSpec, squat_posture
+from jumpctl.sim import hybrid
+from jumpctl.sim.hybrid import Flow, HybridState, Log, Scenario, Step
 from jumpctl.sim.plant import Plant
+from jumpctl.sim.summary import (
+    max_cop_outside_support_m,
+    max_friction_ratio,
+    max_push_off_deviation,
+)
 from jumpctl.sim.summary import summarize as _summary
 
 __all__ = [
@@ -105,7 +112,8 @@ class SimulationResult:
     summary: dict
 
 
-_LOG_KEYS = (
+#: The log channels of every scenario (see :class:`SimulationResult`).
+LOG_KEYS = (
     "t",
     "q",
     "v",
@@ -123,14 +131,6 @@ _LOG_KEYS = (
     "cop_x_m",
     "com_height_ref_m",
 )
-
-
-def _contact_point_height(leg: LegModel, q6: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """Heights of toe and heel [m], and the heel position (x, z)."""
-    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    pin.framesForwardKinematics(air, d, q6)
-    heel = d.oMf[leg.frames[Contact.FLIGHT].heel].translation
-    return float(q6[1]), float(heel[2]), heel[[0, 2]].copy()
 
 
 def simulate(
@@ -261,6 +261,172 @@ def simulate_with_controller(
     )
 
 
+class MotorScenario(Scenario):
+    """A leg driven by motors through any controller: ABA with the link as the known force.
+
+    Shared by the robot's push-off and the landing. The controller is called as
+    ``step(contact, q, v, known_force, time_s)``; its torques are saturated on the actuators'
+    torque–speed lines.
+    """
+
+    def __init__(self, leg: LegModel, plant: Plant, actuators: ActuatorSet, controller, dt, n):
+        self.leg, self.plant, self.actuators, self.controller = leg, plant, actuators, controller
+        self.dt, self.substeps = dt, n
+        self.log = Log(LOG_KEYS)
+
+    def control(self, s: HybridState) -> Step:
+        """Controller, saturation, ABA and the ground wrench at ``s``."""
+        contact, q, v = s.contact, s.q, s.v
+        nb = self.leg.n_base(contact)
+        ls = self.plant.link_state(contact, q, v)
+        known = ls.generalized_force
+        out = self.controller.step(contact, q, v, known, s.t)
+        tau, sat = self.actuators.saturate(out.tau_Nm, v[nb:])
+        return self._dynamics(s, Step(out, tau, sat, tau, known, ls))
+
+    def with_torques(self, s: HybridState, step: Step, other: Step) -> Step:
+        """``step`` with ``other``'s controller output and torques."""
+        return self._dynamics(
+            s, Step(other.out, other.tau, other.sat, other.tau, step.known, step.ls)
+        )
+
+    def _dynamics(self, s: HybridState, st: Step) -> Step:
+        leg, contact = self.leg, s.contact
+        nb = leg.n_base(contact)
+        gen = np.concatenate([np.zeros(nb), st.tau]) + st.known
+        st.a = pin.aba(leg.models[contact], leg.datas[contact], s.q, s.v, gen).copy()
+        st.wrench = ground_wrench(leg, contact, s.q, s.v, st.a, s.toe, st.known)
+        return st
+
+    def record(self, s: HybridState, step: Step) -> bool:
+        """Log the tick in air coordinates."""
+        leg, w, ls, out = self.leg, step.wrench, step.ls, step.out
+        q6, v6 = leg.to_air(s.contact, s.q, s.v, s.toe)
+        com, vcom, _, _ = com_state(leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT], q6, v6)
+        self.log.append(
+            t=s.t,
+            q=q6,
+            v=v6,
+            tau=step.tau.copy(),
+            tau_cmd=out.tau_Nm.copy(),
+            saturated=step.sat.copy(),
+            phase=int(s.contact),
+            mode=int(out.mode),
+            link_force_N=ls.tension_N,
+            link_length_m=ls.length_m,
+            link_generalized_force_Nm=ls.generalized_force[-3:].copy(),
+            com_position=com[[0, 2]].copy(),
+            com_velocity=vcom[[0, 2]].copy(),
+            grf=w.force_N.copy() if s.contact != Contact.FLIGHT else np.zeros(2),
+            cop_x_m=w.cop_x_m,
+            com_height_ref_m=out.com_height_ref_m,
+        )
+        return self.end_of_tick(s, v6)
+
+    def end_of_tick(self, s: HybridState, v6: np.ndarray) -> bool:
+        """The scenario's end after the tick's row (none here)."""
+        return False
+
+    def contact_diagnostics(self) -> tuple[float, float]:
+        """(max friction ratio, max COP outside the flat foot [m]) over the logged stance."""
+        a = self.log
+        phase, grf = np.asarray(a["phase"]), np.asarray(a["grf"]).reshape(-1, 2)
+        weight = self.leg.mass_kg * self.leg.gravity_mps2
+        cop, toe_x = np.asarray(a["cop_x_m"]), np.asarray(a["q"]).reshape(-1, 6)[:, 0]
+        heel_x = float(self.leg.heel_in_foot[0])
+        return (
+            max_friction_ratio(phase, grf, weight),
+            max_cop_outside_support_m(phase, grf, cop, toe_x, heel_x, weight),
+        )
+
+
+class _PushOff(MotorScenario):
+    """The robot's squat jump: flat foot → toe pivot → flight → landing impact (run ends)."""
+
+    def __init__(self, cfg: SimulationConfig, leg, controller, stop_at_takeoff: bool):
+        super().__init__(
+            leg,
+            Plant(leg, cfg.link),
+            cfg.actuators,
+            controller,
+            1.0 / cfg.control_rate_Hz,
+            cfg.substeps,
+        )
+        self.cfg, self.stop_at_takeoff = cfg, stop_at_takeoff
+        self.ev = {
+            "activation_time_s": None,
+            "activation_knee_angle_rad": None,
+            "takeoff": None,
+            "heel_off_time_s": None,
+            "landing": None,
+            "heel_strikes": 0,
+        }
+        self.activation = hybrid.LinkActivation()
+        self.events = (hybrid.HeelOff(), hybrid.TakeOff(), hybrid.HeelStrike())
+        self.touchdown = hybrid.Touchdown(tol_s=1e-9)
+
+    def activation_due(self, s: HybridState) -> bool:
+        """At the activation time, or once the knee has flexed to the activation angle."""
+        act, knee = self.cfg.activation, s.q[self.leg.n_base(s.contact) + 1]
+        return (act.time_s is not None and s.t >= act.time_s - 1e-12) or (
+            act.knee_angle_rad is not None and knee <= act.knee_angle_rad
+        )
+
+    def on_takeoff(self, s: HybridState, step: Step) -> Flow:
+        """Record the take-off state; stop there for a push-duration trial."""
+        air, d = self.leg.models[Contact.FLIGHT], self.leg.datas[Contact.FLIGHT]
+        com, vcom, _, _ = com_state(air, d, s.q, s.v)
+        self.ev["takeoff"] = {
+            "t": s.t,
+            "com": com[[0, 2]].copy(),
+            "vcom": vcom[[0, 2]].copy(),
+            "mode": int(step.out.mode),
+        }
+        return Flow.STOP if self.stop_at_takeoff else Flow.RECHECK
+
+    def on_heel_strike(self, s: HybridState, impact: dict) -> None:
+        """Count it."""
+        self.ev["heel_strikes"] += 1
+
+    def touchdown_armed(self, s: HybridState) -> bool:
+        """Only after two control periods in the air."""
+        return (s.t - self.ev["takeoff"]["t"]) > 2 * self.dt
+
+    def on_touchdown(self, s: HybridState, step: Step, hit) -> Flow:
+        """Apply the impact of eqs. (18)–(19) at the first point down, log it, end the run."""
+        hi, qc, vc, toe_z, heel_z = hit
+        point = "toe" if toe_z <= heel_z else "heel"
+        v_after = touchdown_impact(self.leg, qc, vc, point)["v6"]
+        air, d = self.leg.models[Contact.FLIGHT], self.leg.datas[Contact.FLIGHT]
+        com, vcom, _, _ = com_state(air, d, qc, v_after)
+        log = self.log
+        log.append(
+            t=s.t + hi,
+            q=qc.copy(),
+            v=v_after.copy(),
+            tau=np.zeros(3),
+            tau_cmd=np.zeros(3),
+            saturated=np.zeros(3, bool),
+            phase=int(Contact.LANDED),
+            mode=int(Mode.FLIGHT),
+            link_force_N=0.0,
+            link_length_m=log["link_length_m"][-1],
+            link_generalized_force_Nm=np.zeros(3),
+            com_position=com[[0, 2]].copy(),
+            com_velocity=vcom[[0, 2]].copy(),
+            grf=np.zeros(2),
+            cop_x_m=float("nan"),
+            com_height_ref_m=float("nan"),
+        )
+        self.ev["landing"] = {
+            "t": s.t + hi,
+            "point": point,
+            "v_before": vc.copy(),
+            "v_after": v_after,
+        }
+        return Flow.STOP
+
+
 def _run(
     cfg: SimulationConfig,
     leg: LegModel,
@@ -268,8 +434,7 @@ def _run(
     controller=None,
     q_start: np.ndarray | None = None,
 ) -> tuple[dict, dict, dict]:
-    """One simulation; returns (log, events, diagnostics)."""
-    plant = Plant(leg, cfg.link)
+    """One simulation on the hybrid loop; returns (log, events, diagnostics)."""
     q = squat_posture(leg, cfg.squat) if q_start is None else np.asarray(q_start, float).copy()
     if controller is None:
         stall = [a.stall_torque_Nm if a is not None else 0.0 for a in cfg.actuators.joints.values()]
@@ -280,134 +445,15 @@ def _run(
             cfg.controller,
             stop_accel=joint_stop_deceleration(leg, stall),
         )
-    ctrl = controller
-    dt = 1.0 / cfg.control_rate_Hz
-    h = dt / cfg.substeps
-    g = leg.gravity_mps2
-    heel_x = float(leg.heel_in_foot[0])
-
-    contact = Contact.FLAT_FOOT
-    v = np.zeros(3)
-    toe = np.zeros(2)
-    log: dict[str, list] = {k: [] for k in _LOG_KEYS}
-    ev: dict = {
-        "activation_time_s": None,
-        "activation_knee_angle_rad": None,
-        "takeoff": None,
-        "heel_off_time_s": None,
-        "landing": None,
-        "heel_strikes": 0,
-    }
-    friction_ratio_max = 0.0
-    cop_violation = 0.0
-    torque_excess = 0.0
-    tracking_error = 0.0
-    n_ticks = int(round(cfg.max_time_s / dt))
-    t = 0.0
-    for k in range(n_ticks + 1):
-        t = k * dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationError("state is not finite (NaN or inf)", t)
-        for _ in range(4):  # re-evaluate after a phase switch at the same instant
-            nb = leg.n_base(contact)
-            qj, vj = q[nb:], v[nb:]
-            if (
-                cfg.link is not None
-                and plant.rest_length_m is None
-                and ev["takeoff"] is None
-                and contact != Contact.FLIGHT
-            ):
-                act = cfg.activation
-                due = (act.time_s is not None and t >= act.time_s - 1e-12) or (
-                    act.knee_angle_rad is not None and qj[1] <= act.knee_angle_rad
-                )
-                if due:
-                    plant.rest_length_m = plant.link_state(contact, q, v).length_m
-                    ev["activation_time_s"] = t
-                    ev["activation_knee_angle_rad"] = float(qj[1])
-            ls = plant.link_state(contact, q, v)
-            Q = ls.generalized_force
-            out = ctrl.step(contact, q, v, Q, t)
-            tau, sat = cfg.actuators.saturate(out.tau_Nm, vj)
-            a = pin.aba(
-                leg.models[contact],
-                leg.datas[contact],
-                q,
-                v,
-                np.concatenate([np.zeros(nb), tau]) + Q,
-            ).copy()
-            w = ground_wrench(leg, contact, q, v, a, toe, Q)
-            fx, fz = w.force_N
-            # heel-off first: a flat-foot model that would need the heel pulled down can show
-            # a spurious negative Fz; on the toe the normal force is evaluated again
-            if contact == Contact.FLAT_FOOT and w.moment_toe_Nm < 0.0:
-                q = np.concatenate([[0.0], q])
-                v = np.concatenate([[0.0], v])
-                contact = Contact.TOE_PIVOT
-                if ev["heel_off_time_s"] is None:
-                    ev["heel_off_time_s"] = t
-                continue
-            if contact in (Contact.FLAT_FOOT, Contact.TOE_PIVOT) and fz <= 0.0:
-                q, v = leg.to_air(contact, q, v, toe)
-                contact = Contact.FLIGHT
-                com, vcom, _, _ = com_state(leg.models[contact], leg.datas[contact], q, v)
-                ev["takeoff"] = {
-                    "t": t,
-                    "com": com[[0, 2]].copy(),
-                    "vcom": vcom[[0, 2]].copy(),
-                    "mode": int(out.mode),
-                }
-                plant.rest_length_m = None  # link released right after take-off
-                if stop_at_takeoff:
-                    break
-                continue
-            if contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
-                q, v = q[1:].copy(), heel_strike(leg, q, v)["v3"]  # pitch exactly 0 again
-                contact = Contact.FLAT_FOOT
-                ev["heel_strikes"] += 1
-                continue
-            break
-        if stop_at_takeoff and contact == Contact.FLIGHT:
-            break
-        if out.mode == Mode.PUSH and contact != Contact.FLIGHT:
-            torque_excess = max(torque_excess, float(np.abs(out.tau_Nm - tau).max()))
-        if contact != Contact.FLIGHT and fz > 0.05 * leg.mass_kg * g:
-            friction_ratio_max = max(friction_ratio_max, abs(fx) / fz)
-            if contact == Contact.FLAT_FOOT:
-                span = -heel_x
-                d = toe[0] - w.cop_x_m  # distance of the COP behind the toe
-                cop_violation = max(cop_violation, d - span, -d)
-        q6, v6 = leg.to_air(contact, q, v, toe)
-        com, vcom, _, _ = com_state(leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT], q6, v6)
-        if out.mode == Mode.PUSH and contact != Contact.FLIGHT:
-            tracking_error = max(tracking_error, abs(out.com_height_ref_m - com[2]))
-        _append(
-            log,
-            t,
-            q6,
-            v6,
-            tau,
-            out,
-            sat,
-            contact,
-            ls,
-            com,
-            vcom,
-            w.force_N if contact != Contact.FLIGHT else np.zeros(2),
-            w.cop_x_m,
-        )
-        if k == n_ticks:
-            break
-        qn, vn = plant.rk4(contact, q, v, tau, h, cfg.substeps)
-        if contact == Contact.FLIGHT:
-            toe_z, heel_z, _ = _contact_point_height(leg, qn)
-            if min(toe_z, heel_z) <= 0.0 and (t - ev["takeoff"]["t"]) > 2 * dt:
-                ev["landing"] = _land(leg, plant, q, v, tau, t, h, cfg.substeps, log)
-                break
-        q, v = qn, vn
+    sc = _PushOff(cfg, leg, controller, stop_at_takeoff)
+    state = HybridState(0.0, Contact.FLAT_FOOT, q, np.zeros(3), np.zeros(2))
+    hybrid.run(sc, state, 0, int(round(cfg.max_time_s / sc.dt)))
+    ev, log = sc.ev, sc.log
+    friction, cop = sc.contact_diagnostics()
+    torque_excess, tracking_error = max_push_off_deviation(log)
     diag = {
-        "friction_ratio_max": friction_ratio_max,
-        "cop_violation_m": max(cop_violation, 0.0),
+        "friction_ratio_max": friction,
+        "cop_violation_m": cop,
         "max_torque_excess_Nm": torque_excess,
         "max_com_tracking_error_m": tracking_error,
         "heel_strikes": ev["heel_strikes"],
@@ -415,86 +461,22 @@ def _run(
         "premature_takeoff": bool(
             ev["takeoff"] is not None
             and cfg.controller.push_duration_s is not None
-            and ev["takeoff"]["t"] < float(cfg.controller.push_duration_s) - 1.5 * dt
+            and ev["takeoff"]["t"] < float(cfg.controller.push_duration_s) - 1.5 * sc.dt
         ),
     }
     return log, ev, diag
 
 
-def _append(log, t, q6, v6, tau, out, sat, contact, ls, com, vcom, grf, cop) -> None:
-    log["t"].append(t)
-    log["q"].append(q6.copy())
-    log["v"].append(v6.copy())
-    log["tau"].append(tau.copy())
-    log["tau_cmd"].append(out.tau_Nm.copy())
-    log["saturated"].append(sat.copy())
-    log["phase"].append(int(contact))
-    log["mode"].append(int(out.mode))
-    log["link_force_N"].append(ls.tension_N)
-    log["link_length_m"].append(ls.length_m)
-    log["link_generalized_force_Nm"].append(ls.generalized_force[-3:].copy())
-    log["com_position"].append(com[[0, 2]].copy())
-    log["com_velocity"].append(vcom[[0, 2]].copy())
-    log["grf"].append(np.asarray(grf, float).copy())
-    log["cop_x_m"].append(cop)
-    log["com_height_ref_m"].append(out.com_height_ref_m)
-
-
 def locate_touchdown(
     leg: LegModel, plant: Plant, q, v, tau, h: float, substeps: int, tol_s: float = 1e-9
 ):
-    """First toe/heel contact inside a control period of ``substeps`` × ``h``, by bisection.
+    """First toe/heel contact inside a control period, by bisection.
 
-    Returns:
-        (dt, q, v, toe_z, heel_z): time from the period's start [s], the air state there and
-        the heights of toe and heel [m].
+    :func:`jumpctl.sim.hybrid.locate_touchdown` with the plant's flight dynamics under the joint
+    torques ``tau`` [N·m]; ``h`` is the RK4 step [s].
     """
-    lo, hi = 0.0, h * substeps
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        qm, _ = plant.rk4(Contact.FLIGHT, q, v, tau, mid / substeps, substeps)
-        toe_z, heel_z, _ = _contact_point_height(leg, qm)
-        if min(toe_z, heel_z) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < tol_s:
-            break
-    qc, vc = plant.rk4(Contact.FLIGHT, q, v, tau, hi / substeps, substeps)
-    toe_z, heel_z, _ = _contact_point_height(leg, qc)
-    return hi, qc, vc, toe_z, heel_z
 
+    def integrate(qq, vv, hh, n):
+        return plant.rk4(Contact.FLIGHT, qq, vv, tau, hh, n)
 
-def _land(leg, plant, q, v, tau, t, h, substeps, log) -> dict:
-    """Locate the touchdown inside the last control period, apply eqs. (18)-(19), log it."""
-    hi, qc, vc, toe_z, heel_z = locate_touchdown(leg, plant, q, v, tau, h, substeps)
-    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    point = "toe" if toe_z <= heel_z else "heel"
-    fid = leg.frames[Contact.FLIGHT].toe if point == "toe" else leg.frames[Contact.FLIGHT].heel
-    pin.computeJointJacobians(air, d, qc)
-    S = pin.getFrameJacobian(air, d, fid, pin.LOCAL_WORLD_ALIGNED)[[0, 2]]
-    H = pin.crba(air, d, qc)
-    H = np.triu(H) + np.triu(H, 1).T
-    v_before = vc.copy()
-    v_after = vc + impact_velocity_change(H, S, -S @ vc)
-    com, vcom, _, _ = com_state(air, d, qc, v_after)
-    log["t"].append(t + hi)
-    log["q"].append(qc.copy())
-    log["v"].append(v_after.copy())
-    for key, val in (
-        ("tau", np.zeros(3)),
-        ("tau_cmd", np.zeros(3)),
-        ("saturated", np.zeros(3, bool)),
-        ("link_generalized_force_Nm", np.zeros(3)),
-        ("com_position", com[[0, 2]].copy()),
-        ("com_velocity", vcom[[0, 2]].copy()),
-        ("grf", np.zeros(2)),
-    ):
-        log[key].append(val)
-    log["phase"].append(int(Contact.LANDED))
-    log["mode"].append(int(Mode.FLIGHT))
-    log["link_force_N"].append(0.0)
-    log["link_length_m"].append(log["link_length_m"][-1])
-    log["cop_x_m"].append(float("nan"))
-    log["com_height_ref_m"].append(float("nan"))
-    return {"t": t + hi, "point": point, "v_before": v_before, "v_after": v_after}
+    return hybrid.locate_touchdown(leg, integrate, q, v, h, substeps, tol_s)
