@@ -23,10 +23,7 @@ COG height does not depend on the knee to first order), so the jump starts sligh
 from __future__ import annotations
 
 import math
-import os
-import threading
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -34,20 +31,23 @@ from scipy.optimize import brentq
 
 from jumpctl.control.cog import CogController, CogControllerParams, Trajectory1D
 from jumpctl.exceptions import ParameterError, SimulationError
-from jumpctl.io.atomic import atomic_write_text
 from jumpctl.model.dynamics import com_state, ground_wrench, whole_body_com
-from jumpctl.model.human import (
-    HumanDescription,
-    HumanLink,
-    HumanSubject,
-    build_human_urdf,
-    passive_moments,
-)
-from jumpctl.model.impact import impact_velocity_change
+from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
+from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation
+from jumpctl.sim import hybrid
+from jumpctl.sim.hybrid import Flow, HybridState, Log, Scenario, Step
 from jumpctl.sim.plant import Plant, rk4_steps
-from jumpctl.sim.robot import _LOG_KEYS, SimulationResult
+from jumpctl.sim.robot import LOG_KEYS, SimulationResult
+from jumpctl.sim.summary import (
+    ballistic_flight,
+    joint_power_W,
+    max_abs_torque_Nm,
+    net_work_J,
+    positive_work_J,
+    stance_mask,
+)
 
 __all__ = [
     "SampledTrajectory",
@@ -61,33 +61,6 @@ __all__ = [
     "HumanPrefix",
     "human_prefix",
 ]
-
-_LEG_CACHE: dict[tuple[HumanSubject, int], LegModel] = {}
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("JUMPCTL_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "jumpctl"
-
-
-def human_leg(subject: HumanSubject) -> LegModel:
-    """The subject's :class:`LegModel` (URDF written once into the cache, models reused).
-
-    One model per thread: Pinocchio's data objects must not be shared between threads.
-    """
-    key = (subject, threading.get_ident())  # Pinocchio data are not shared between threads
-    leg = _LEG_CACHE.get(key)
-    if leg is None:
-        urdf = build_human_urdf(HumanDescription.from_subject(subject))
-        text = urdf.write_xml_string()
-        text = text.decode() if isinstance(text, bytes) else text
-        path = _cache_dir() / "human" / f"{urdf.robot.name}.urdf"
-        if not path.is_file() or path.read_text() != text:
-            atomic_write_text(path, text)
-        leg = LegModel(path)
-        leg.urdf_text = text  # type: ignore[attr-defined]
-        _LEG_CACHE[key] = leg
-    return leg
 
 
 @dataclass(frozen=True)
@@ -307,7 +280,7 @@ class _HumanPlant(Plant):
         return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau), q, v, h, n)
 
 
-_KEYS = _LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")
+_KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")
 
 
 @dataclass
@@ -385,141 +358,163 @@ def _run(
         raise SimulationError(f"the simulation diverged ({exc})") from exc
 
 
+class _HumanJump(Scenario):
+    """The human jump: COG controller, passive springs and link as known forces, apex end."""
+
+    def __init__(self, leg: LegModel, cfg: HumanJumpConfig, keep_states: bool, ctrl) -> None:
+        self.leg, self.cfg, self.keep_states, self.ctrl = leg, cfg, keep_states, ctrl
+        self.plant = _HumanPlant(leg, cfg)
+        self.dt, self.substeps = 1.0 / cfg.control_rate_Hz, cfg.substeps
+        self.log = Log(_KEYS)
+        self.ev = {
+            "activation_time_s": None,
+            "activation_knee_angle_rad": None,
+            "heel_off_time_s": None,
+            "takeoff": None,
+            "apex_time_s": None,
+            "heel_strikes": 0,
+            "max_toe_torque_Nm": 0.0,
+        }
+        self.states: list = []
+        self.toe_torques: list[float] = []
+        self.knee_max = -math.inf
+        self.hold = self.hold_inertia = np.zeros(3)
+        self.activation = hybrid.LinkActivation()
+        self.events = (hybrid.HeelOff(), hybrid.TakeOff(), hybrid.HeelStrike())
+
+    def before_tick(self, s: HybridState) -> None:
+        """Keep the stance state of every tick (a prefix for sweeps)."""
+        if self.keep_states and s.contact != Contact.FLIGHT:
+            self.states.append((s.q.copy(), s.v.copy()))
+
+    def activation_due(self, s: HybridState) -> bool:
+        """At the activation time, or when the knee extends back through the activation angle."""
+        act = self.cfg.activation
+        nb = self.leg.n_base(s.contact)
+        qk, vk = s.q[nb + 1], s.v[nb + 1]
+        self.knee_max = max(self.knee_max, qk)
+        return (act.time_s is not None and s.t >= act.time_s - 1e-12) or (
+            act.knee_angle_rad is not None
+            and _extending_through(self.knee_max, qk, vk, act.knee_angle_rad)
+        )
+
+    def heel_strike_enabled(self, s: HybridState) -> bool:
+        """Before activation the foot is held at its angle (the virtual toe joint)."""
+        return self.plant.rest_length_m is not None
+
+    def control(self, s: HybridState) -> Step:
+        """COG controller in stance (PD hold of the take-off posture in flight)."""
+        leg, contact, q, v = self.leg, s.contact, s.q, s.v
+        nb = leg.n_base(contact)
+        activated = self.plant.rest_length_m is not None
+        Q, ls, pas = self.plant.known_force(contact, q, v)
+        if contact == Contact.FLIGHT:
+            # muscles hold the take-off posture: PD with a 20 rad/s bandwidth per joint
+            tau_j = self.hold_inertia * (400.0 * (self.hold - q[3:]) - 40.0 * v[3:])
+            tau = np.concatenate([np.zeros(3), tau_j])
+            return Step(None, tau_j, None, tau, Q, ls, extra=pas)
+        out = self.ctrl.step(contact, q, v, Q, s.t, activated)
+        tau_j = out.tau_Nm
+        tau = np.concatenate([[out.toe_torque_Nm] if nb else [], tau_j])
+        a = pin.aba(leg.models[contact], leg.datas[contact], q, v, tau + Q).copy()
+        w = ground_wrench(leg, contact, q, v, a, s.toe, Q)
+        if not activated:
+            self.ev["max_toe_torque_Nm"] = max(self.ev["max_toe_torque_Nm"], abs(out.toe_torque_Nm))
+            self.toe_torques.append(abs(out.toe_torque_Nm))
+        return Step(out, tau_j, None, tau, Q, ls, a, w, pas)
+
+    def with_torques(self, s: HybridState, step: Step, other: Step) -> Step:
+        """``step`` with ``other``'s muscle torques (the root torque of the flat foot is none)."""
+        leg, contact = self.leg, s.contact
+        nb = leg.n_base(contact)
+        tau = np.concatenate([np.zeros(nb), other.tau])
+        a = pin.aba(leg.models[contact], leg.datas[contact], s.q, s.v, tau + step.known).copy()
+        w = ground_wrench(leg, contact, s.q, s.v, a, s.toe, step.known)
+        return Step(other.out, other.tau, None, tau, step.known, step.ls, a, w, step.extra)
+
+    def on_takeoff(self, s: HybridState, step: Step) -> Flow:
+        """Record the take-off; the muscles then hold the take-off posture."""
+        if self.keep_states:
+            self.states.pop()
+        leg = self.leg
+        air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+        com, vcom, _, _ = com_state(air, d, s.q, s.v)
+        self.ev["takeoff"] = {"t": s.t, "com": com[[0, 2]].copy(), "vcom": vcom[[0, 2]].copy()}
+        self.hold = s.q[3:].copy()
+        Hf = pin.crba(air, d, s.q)
+        self.hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
+        return Flow.RECHECK if self.cfg.simulate_flight else Flow.STOP
+
+    def on_heel_strike(self, s: HybridState, impact: dict) -> None:
+        """Count it."""
+        self.ev["heel_strikes"] += 1
+
+    def record(self, s: HybridState, step: Step) -> bool:
+        """Log the tick; the run ends at the apex of the flight."""
+        leg, out = self.leg, step.out
+        q6, v6 = leg.to_air(s.contact, s.q, s.v, s.toe)
+        if out is not None:  # in stance the controller has just evaluated the COM here
+            com, vcom = out.com_m, out.vcom_mps
+        else:
+            air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+            com, vcom, _, _ = com_state(air, d, q6, v6)
+        apex = s.contact == Contact.FLIGHT and vcom[2] <= 0.0
+        w = None if apex else step.wrench
+        tau = np.asarray(step.tau, float)
+        nan = float("nan")
+        self.log.append(
+            t=s.t,
+            q=q6,
+            v=v6,
+            tau=tau.copy(),
+            tau_cmd=tau.copy(),
+            saturated=np.zeros(3, bool),
+            phase=int(s.contact),
+            mode=2 if s.contact == Contact.FLIGHT else 0,
+            link_force_N=step.ls.tension_N,
+            link_length_m=step.ls.length_m,
+            link_generalized_force_Nm=step.ls.generalized_force[-3:].copy(),
+            passive_moment_Nm=np.asarray(step.extra, float).copy(),
+            com_position=com[[0, 2]].copy(),
+            com_velocity=vcom[[0, 2]].copy(),
+            grf=w.force_N.copy() if w is not None else np.zeros(2),
+            cop_x_m=w.cop_x_m if w is not None else nan,
+            com_height_ref_m=out.y_ta_ref_m + out.ankle_height_m if out is not None else nan,
+            y_ta_m=out.y_ta_m if out is not None else nan,
+            y_ta_ref_m=out.y_ta_ref_m if out is not None else nan,
+        )
+        if apex:
+            self.ev["apex_time_s"] = s.t
+        return apex
+
+
 def _run_unguarded(
     leg: LegModel,
     cfg: HumanJumpConfig,
     keep_states: bool,
     prefix: HumanPrefix | None,
 ):
-    plant = _HumanPlant(leg, cfg)
     q0 = start_posture(leg, cfg.start)
     pitch0 = cfg.start.foot_pitch_rad
     ref = _reference(leg, cfg, np.concatenate([[pitch0], q0]))
-    ctrl = CogController(leg, ref, cfg.controller, q0, pitch0)
-    dt = 1.0 / cfg.control_rate_Hz
-    h = dt / cfg.substeps
-    act = cfg.activation
-    contact = Contact.TOE_PIVOT
+    sc = _HumanJump(leg, cfg, keep_states, CogController(leg, ref, cfg.controller, q0, pitch0))
+    sc.ev["q_start"] = q0
     q, v = np.concatenate([[pitch0], q0]), np.zeros(4)
-    toe = np.zeros(2)
-    log: dict[str, list] = {k: [] for k in _KEYS}
-    ev: dict = {
-        "activation_time_s": None,
-        "activation_knee_angle_rad": None,
-        "heel_off_time_s": None,
-        "takeoff": None,
-        "apex_time_s": None,
-        "heel_strikes": 0,
-        "max_toe_torque_Nm": 0.0,
-        "q_start": q0,
-    }
-    states: list = []
-    toe_torques: list[float] = []
     k0 = 0
     if prefix is not None and cfg.link is not None:
         # start at the last prefix tick before activation (identical up to there)
-        k_act = _activation_tick(prefix, act, dt)
+        k_act = _activation_tick(prefix, cfg.activation, sc.dt)
         if k_act is not None and k_act > 0:
             k0 = k_act
             q, v = (x.copy() for x in prefix.states[k0])
             for key in _KEYS:
-                log[key] = list(prefix.log[key][:k0])
-            ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
-    n_ticks = int(round(cfg.max_time_s / dt))
-    hold = hold_inertia = np.zeros(3)
-    knee_max = -math.inf
-    if k0 > 0:
-        knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
-    for k in range(k0, n_ticks + 1):
-        t = k * dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationError("state is not finite (NaN or inf)", t)
-        flying = contact == Contact.FLIGHT
-        if keep_states and not flying:
-            states.append((q.copy(), v.copy()))
-        for _ in range(4):
-            nb = leg.n_base(contact)
-            if (
-                cfg.link is not None
-                and plant.rest_length_m is None
-                and ev["takeoff"] is None
-                and contact != Contact.FLIGHT
-            ):
-                qk, vk = q[nb + 1], v[nb + 1]
-                knee_max = max(knee_max, qk)
-                due = (act.time_s is not None and t >= act.time_s - 1e-12) or (
-                    act.knee_angle_rad is not None
-                    and _extending_through(knee_max, qk, vk, act.knee_angle_rad)
-                )
-                if due:
-                    plant.rest_length_m = plant.link_state(contact, q, v).length_m
-                    ev["activation_time_s"] = t
-                    ev["activation_knee_angle_rad"] = float(qk)
-            activated = plant.rest_length_m is not None
-            Q, ls, pas = plant.known_force(contact, q, v)
-            if contact == Contact.FLIGHT:
-                # muscles hold the take-off posture: PD with a 20 rad/s bandwidth per joint
-                tau_j = hold_inertia * (400.0 * (hold - q[3:]) - 40.0 * v[3:])
-                tau = np.concatenate([np.zeros(3), tau_j])
-                out = None
-                w = None
-            else:
-                out = ctrl.step(contact, q, v, Q, t, activated)
-                tau_j = out.tau_Nm
-                tau = np.concatenate([[out.toe_torque_Nm] if nb else [], tau_j])
-                a = pin.aba(leg.models[contact], leg.datas[contact], q, v, tau + Q).copy()
-                w = ground_wrench(leg, contact, q, v, a, toe, Q)
-                if not activated:
-                    ev["max_toe_torque_Nm"] = max(ev["max_toe_torque_Nm"], abs(out.toe_torque_Nm))
-                    toe_torques.append(abs(out.toe_torque_Nm))
-                if contact == Contact.FLAT_FOOT and w.moment_toe_Nm < 0.0:
-                    q, v = np.concatenate([[0.0], q]), np.concatenate([[0.0], v])
-                    contact = Contact.TOE_PIVOT
-                    if ev["heel_off_time_s"] is None:
-                        ev["heel_off_time_s"] = t
-                    continue
-                if w.force_N[1] <= 0.0:
-                    if keep_states:
-                        states.pop()
-                    q, v = leg.to_air(contact, q, v, toe)
-                    contact = Contact.FLIGHT
-                    com, vcom, _, _ = com_state(leg.models[contact], leg.datas[contact], q, v)
-                    ev["takeoff"] = {"t": t, "com": com[[0, 2]].copy(), "vcom": vcom[[0, 2]].copy()}
-                    plant.rest_length_m = None
-                    hold = q[3:].copy()
-                    Hf = pin.crba(leg.models[contact], leg.datas[contact], q)
-                    hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
-                    if not cfg.simulate_flight:
-                        break
-                    continue
-                if activated and contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
-                    H = pin.crba(leg.models[contact], leg.datas[contact], q)
-                    H = np.triu(H) + np.triu(H, 1).T
-                    S = np.eye(4)[:1]
-                    v = v + impact_velocity_change(H, S, -S @ v)
-                    q, v = q[1:].copy(), v[1:].copy()
-                    contact = Contact.FLAT_FOOT
-                    ev["heel_strikes"] += 1
-                    continue
-            break
-        if ev["takeoff"] is not None and not cfg.simulate_flight:
-            break
-        q6, v6 = leg.to_air(contact, q, v, toe)
-        if out is not None:  # in stance the controller has just evaluated the COM here
-            com, vcom = out.com_m, out.vcom_mps
-        else:
-            air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-            com, vcom, _, _ = com_state(air, d, q6, v6)
-        if contact == Contact.FLIGHT and vcom[2] <= 0.0:
-            ev["apex_time_s"] = t
-            _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, None, out)
-            break
-        _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, w, out)
-        if k == n_ticks:
-            break
-        q, v = plant.rk4(contact, q, v, tau, h, cfg.substeps)
-    ev["toe_torques"] = toe_torques
-    return log, ev, states
+                sc.log[key] = list(prefix.log[key][:k0])
+            sc.ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
+            sc.knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
+    state = HybridState(0.0, Contact.TOE_PIVOT, q, v, np.zeros(2))
+    hybrid.run(sc, state, k0, int(round(cfg.max_time_s / sc.dt)))
+    sc.ev["toe_torques"] = sc.toe_torques
+    return sc.log, sc.ev, sc.states
 
 
 def _activation_tick(prefix: HumanPrefix, act: Activation, dt: float) -> int | None:
@@ -538,33 +533,6 @@ def _activation_tick(prefix: HumanPrefix, act: Activation, dt: float) -> int | N
 def _extending_through(knee_max: float, knee: float, knee_rate: float, angle: float) -> bool:
     """The knee, after flexing beyond ``angle``, extends back through it [rad]."""
     return knee_max > angle and knee_rate < 0 and knee <= angle
-
-
-def _log(log, t, q6, v6, tau, contact, ls, pas, com, vcom, w, out) -> None:
-    log["t"].append(t)
-    log["q"].append(q6.copy())
-    log["v"].append(v6.copy())
-    log["tau"].append(np.asarray(tau, float).copy())
-    log["tau_cmd"].append(np.asarray(tau, float).copy())
-    log["saturated"].append(np.zeros(3, bool))
-    log["phase"].append(int(contact))
-    log["mode"].append(2 if contact == Contact.FLIGHT else 0)
-    log["link_force_N"].append(ls.tension_N)
-    log["link_length_m"].append(ls.length_m)
-    log["link_generalized_force_Nm"].append(ls.generalized_force[-3:].copy())
-    log["passive_moment_Nm"].append(np.asarray(pas, float).copy())
-    log["com_position"].append(com[[0, 2]].copy())
-    log["com_velocity"].append(vcom[[0, 2]].copy())
-    log["grf"].append(w.force_N.copy() if w is not None else np.zeros(2))
-    log["cop_x_m"].append(w.cop_x_m if w is not None else float("nan"))
-    if out is not None:
-        log["com_height_ref_m"].append(out.y_ta_ref_m + out.ankle_height_m)
-        log["y_ta_m"].append(out.y_ta_m)
-        log["y_ta_ref_m"].append(out.y_ta_ref_m)
-    else:
-        log["com_height_ref_m"].append(float("nan"))
-        log["y_ta_m"].append(float("nan"))
-        log["y_ta_ref_m"].append(float("nan"))
 
 
 def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
@@ -587,16 +555,11 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
     z0 = float(com[0, 1])
     if to is not None:
         z_to, vz = float(to["com"][1]), float(to["vcom"][1])
-        flight_h = vz**2 / (2 * g) if vz > 0 else 0.0
-        apex = z_to + flight_h
+        flight_h, apex = ballistic_flight(z_to, vz, g)
     else:
         z_to = vz = flight_h = apex = None
-    stance = phase != Contact.FLIGHT
-    names = ("ankle", "knee", "hip")
-    power = tau * v[:, 3:]
-    dts = np.diff(t, append=t[-1])
-    lq = np.asarray(log["link_generalized_force_Nm"])
-    link_power = lq * v[:, 3:]
+    stance = stance_mask(phase)
+    link_work = net_work_J(joint_power_W(np.asarray(log["link_generalized_force_Nm"]), v[:, 3:]), t)
     ka = ev["activation_knee_angle_rad"]
     s = {
         "model": "human",
@@ -622,17 +585,9 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
         "com_rise_from_start_m": (apex - z0) if to else None,
         "takeoff_com_height_m": z_to,
         "takeoff_com_velocity_mps": to["vcom"].tolist() if to else None,
-        "max_abs_torque_Nm": {
-            n: float(np.abs(tau[stance, i]).max()) if stance.any() else 0.0
-            for i, n in enumerate(names)
-        },
-        "positive_work_J": {
-            n: float(np.sum(np.clip(power[:, i], 0, None) * dts)) for i, n in enumerate(names)
-        },
-        "link_work_J": {
-            "knee": float(np.sum(link_power[:, 1] * dts)),
-            "ankle": float(np.sum(link_power[:, 0] * dts)),
-        },
+        "max_abs_torque_Nm": max_abs_torque_Nm(tau, stance),
+        "positive_work_J": positive_work_J(joint_power_W(tau, v[:, 3:]), t),
+        "link_work_J": {"knee": link_work["knee"], "ankle": link_work["ankle"]},
         "max_link_force_N": float(np.max(log["link_force_N"])) if len(t) else 0.0,
         "max_toe_torque_before_activation_Nm": ev["max_toe_torque_Nm"],
         # eq. (5) is held before activation; afterwards the COG's horizontal drift is reported

@@ -28,20 +28,21 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
-from jumpctl.exceptions import ParameterError, SimulationError
+from jumpctl.exceptions import ParameterError
 from jumpctl.model.actuators import ActuatorSet, default_actuators
-from jumpctl.model.dynamics import com_state, ground_wrench
-from jumpctl.model.impact import heel_strike, toe_impact
+from jumpctl.model.dynamics import com_state
+from jumpctl.model.impact import toe_impact
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.sim.robot import (
-    _LOG_KEYS,
-    Plant,
-    SimulationResult,
-    _append,
-    _contact_point_height,
-    locate_touchdown,
+from jumpctl.sim import hybrid
+from jumpctl.sim.hybrid import Flow, HybridState, Step
+from jumpctl.sim.plant import Plant
+from jumpctl.sim.robot import MotorScenario, SimulationResult
+from jumpctl.sim.summary import (
+    joint_power_W,
+    max_abs_torque_Nm,
+    negative_work_J,
+    stance_mask,
 )
 
 __all__ = ["LandingConfig", "simulate_landing"]
@@ -118,157 +119,111 @@ def simulate_landing(
         or not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
     ):
         raise ParameterError("start state", (q.shape, v.shape), "need finite 6-vectors")
-    toe_z, heel_z, _ = _contact_point_height(leg, q)
+    toe_z, heel_z = hybrid.contact_point_heights(leg, q)
     if min(toe_z, heel_z) <= 0.0:
         raise ParameterError(
             "start state", round(min(toe_z, heel_z), 6), "toe and heel must be above the ground"
         )
-    plant = Plant(leg, None)
-    acts = cfg.actuators
-    dt = 1.0 / cfg.control_rate_Hz
-    h = dt / cfg.substeps
-    heel_x = float(leg.heel_in_foot[0])
-    contact = Contact.FLIGHT
-    toe = q[:2].copy()
-    log: dict[str, list] = {k: [] for k in _LOG_KEYS}
-    ev: dict = {
-        "touchdown": None,
-        "heel_strikes": [],
-        "bounces": 0,
-        "rest_time_s": None,
-        "end": None,
-    }
-    friction_max, cop_violation, heel_pull = 0.0, 0.0, 0.0
-    at_rest_since = None
-    n_ticks = int(round(cfg.max_time_s / dt))
-    for k in range(n_ticks + 1):
-        t = t0_s + k * dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationError("state is not finite (NaN or inf)", t)
-        for _ in range(4):  # re-evaluate after a contact switch at the same instant
-            nb = leg.n_base(contact)
-            known = np.zeros(leg.models[contact].nv)
-            out = controller.step(contact, q, v, known, t)
-            tau, sat = acts.saturate(out.tau_Nm, v[nb:])
-            gen = np.concatenate([np.zeros(nb), tau])
-            a = pin.aba(leg.models[contact], leg.datas[contact], q, v, gen).copy()
-            w = ground_wrench(leg, contact, q, v, a, toe)
-            fx, fz = w.force_N
-            if contact == Contact.FLAT_FOOT and w.moment_toe_Nm < 0.0:
-                # heel-off only if the heel really rises under the toe-pivot control law; a
-                # controller whose law changes with the contact can otherwise make the heel
-                # tap at every tick (the flat-foot law pulls it up, the toe-pivot law down)
-                q4, v4 = np.concatenate([[0.0], q]), np.concatenate([[0.0], v])
-                out4 = controller.step(Contact.TOE_PIVOT, q4, v4, np.zeros(4), t)
-                tau4, sat4 = acts.saturate(out4.tau_Nm, v)
-                m4, d4 = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
-                a4 = pin.aba(m4, d4, q4, v4, np.concatenate([[0.0], tau4]))
-                if a4[0] > 0.0:
-                    q, v, contact = q4, v4, Contact.TOE_PIVOT
-                    continue
-                # the heel stays down under the toe-pivot law: apply that law's torques on the
-                # flat foot (the heel's force is then about zero, not a pull)
-                out, tau, sat = out4, tau4, sat4
-                gen = np.concatenate([np.zeros(nb), tau])
-                a = pin.aba(leg.models[contact], leg.datas[contact], q, v, gen).copy()
-                w = ground_wrench(leg, contact, q, v, a, toe)
-                fx, fz = w.force_N
-                if w.moment_toe_Nm < 0.0:
-                    heel_pull = max(heel_pull, -w.moment_toe_Nm / (-heel_x))
-            if contact == Contact.FLAT_FOOT and fz <= 0.0 and w.moment_toe_Nm > 1e-9:
-                # the heel still pushes but the toe would have to pull: the foot would roll
-                # onto its heel, a contact this model does not have
-                ev["end"] = "heel_pivot_not_modelled"
-                break
-            if contact in (Contact.FLAT_FOOT, Contact.TOE_PIVOT) and fz <= 0.0:
-                q, v = leg.to_air(contact, q, v, toe)
-                contact = Contact.FLIGHT
-                ev["bounces"] += 1
-                continue
-            if contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
-                hs = heel_strike(leg, q, v)
-                q, v = q[1:].copy(), hs["v3"]
-                contact = Contact.FLAT_FOOT
-                ev["heel_strikes"].append(
-                    {"t": t, "impulse_Nms": hs["impulse_Nms"], "energy_lost_J": hs["energy_lost_J"]}
-                )
-                continue
-            break
-        if ev["end"] is not None:
-            break
-        if contact != Contact.FLIGHT and fz > 0.05 * leg.mass_kg * leg.gravity_mps2:
-            friction_max = max(friction_max, abs(fx) / fz)
-            if contact == Contact.FLAT_FOOT:
-                dcop = toe[0] - w.cop_x_m
-                cop_violation = max(cop_violation, dcop + heel_x, -dcop)
-        q6n, v6n = leg.to_air(contact, q, v, toe)
-        com, vcom, _, _ = com_state(leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT], q6n, v6n)
-        ls = plant.link_state(contact, q, v)
-        grf = np.array([fx, fz]) if contact != Contact.FLIGHT else np.zeros(2)
-        _append(log, t, q6n, v6n, tau, out, sat, contact, ls, com, vcom, grf, w.cop_x_m)
-        if contact == Contact.FLAT_FOOT and np.abs(v).max() < cfg.rest_speed_rad_per_s:
-            at_rest_since = t if at_rest_since is None else at_rest_since
-            if t - at_rest_since >= cfg.rest_duration_s - 1e-12:
-                ev["rest_time_s"] = at_rest_since
-                ev["end"] = "rest"
-                break
-        else:
-            at_rest_since = None
-        if k == n_ticks:
-            break
-        qn, vn = plant.rk4(contact, q, v, tau, h, cfg.substeps)
-        if contact == Contact.FLIGHT:
-            tz, hz, _ = _contact_point_height(leg, qn)
-            if min(tz, hz) <= 0.0:
-                try:
-                    q, v, t_hit = _touchdown(leg, plant, q, v, tau, t, h, cfg.substeps)
-                except SimulationError:
-                    ev["end"] = "heel_first_touchdown"
-                    break
-                if ev["touchdown"] is None:
-                    imp = toe_impact(leg, q, v)
-                    ev["touchdown"] = {
-                        "t": t_hit,
-                        "v6_before": v.copy(),
-                        "com_velocity_before": com_state(
-                            leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT], q, v
-                        )[1][[0, 2]],
-                        "impulse_Ns": imp["impulse_Ns"],
-                        "energy_before_J": imp["energy_before_J"],
-                        "energy_lost_J": imp["energy_lost_J"],
-                    }
-                else:  # touchdown after a bounce
-                    imp = toe_impact(leg, q, v)
-                toe = np.array([q[0], 0.0])
-                q, v = q[2:].copy(), imp["v6"][2:].copy()
-                contact = Contact.TOE_PIVOT
-                # the rest of the control period on the toe, same torques
-                rest = dt - (t_hit - t)
-                if rest > 1e-12:
-                    q, v = plant.rk4(contact, q, v, tau, rest / cfg.substeps, cfg.substeps)
-                continue
-        q, v = qn, vn
-    arrays = {key: np.asarray(val) for key, val in log.items()}
-    summary = _summary(leg, cfg, arrays, ev, friction_max, cop_violation)
-    summary["max_heel_pull_N"] = heel_pull
+    sc = _Landing(leg, controller, cfg)
+    state = HybridState(t0_s, Contact.FLIGHT, q, v, q[:2].copy())
+    hybrid.run(sc, state, 0, int(round(cfg.max_time_s / sc.dt)), t0_s)
+    arrays = sc.log.arrays()
+    summary = _summary(leg, cfg, arrays, sc.ev, *sc.contact_diagnostics())
+    summary["max_heel_pull_N"] = sc.ev["max_heel_pull_N"]
     return SimulationResult(arrays, summary)
 
 
-def _touchdown(leg, plant, q, v, tau, t, h, substeps):
-    """The first toe/heel contact inside this control period; refuses a heel-first one."""
-    hi, qc, vc, toe_z, heel_z = locate_touchdown(leg, plant, q, v, tau, h, substeps, 1e-10)
-    if heel_z < toe_z - 1e-9:
-        raise SimulationError(
-            "heel-first touchdown (foot pitched toe-up); a heel pivot is not modelled", t + hi
+class _Landing(MotorScenario):
+    """The landing: touchdown on the toe, heel strike, stance until rest (no link)."""
+
+    def __init__(self, leg: LegModel, controller, cfg: LandingConfig) -> None:
+        super().__init__(
+            leg,
+            Plant(leg, None),
+            cfg.actuators,
+            controller,
+            1.0 / cfg.control_rate_Hz,
+            cfg.substeps,
         )
-    return qc, vc, t + hi
+        self.cfg = cfg
+        self.ev = {
+            "touchdown": None,
+            "takeoff": None,
+            "heel_strikes": [],
+            "bounces": 0,
+            "rest_time_s": None,
+            "end": None,
+            "max_heel_pull_N": 0.0,
+        }
+        self.at_rest_since: float | None = None
+        self.events = (
+            hybrid.HeelOff(check_toe_law=True),
+            hybrid.HeelPivotEnd(),
+            hybrid.TakeOff(),
+            hybrid.HeelStrike(),
+        )
+        self.touchdown = hybrid.Touchdown(tol_s=1e-10)
+
+    def on_takeoff(self, s: HybridState, step: Step) -> Flow:
+        """A bounce."""
+        self.ev["bounces"] += 1
+        return Flow.RECHECK
+
+    def on_heel_strike(self, s: HybridState, impact: dict) -> None:
+        """Record the heel's impulse and the energy it took."""
+        self.ev["heel_strikes"].append(
+            {
+                "t": s.t,
+                "impulse_Nms": impact["impulse_Nms"],
+                "energy_lost_J": impact["energy_lost_J"],
+            }
+        )
+
+    def on_touchdown(self, s: HybridState, step: Step, hit) -> Flow:
+        """The toe's impact (eqs. 18–19); the rest of the period on the toe; heel-first ends."""
+        hi, q, v, toe_z, heel_z = hit
+        t_hit = s.t + hi
+        if heel_z < toe_z - 1e-9:  # heel first (foot pitched toe-up): a heel pivot is not modelled
+            self.ev["end"] = "heel_first_touchdown"
+            return Flow.STOP
+        imp = toe_impact(self.leg, q, v)
+        if self.ev["touchdown"] is None:
+            air, d = self.leg.models[Contact.FLIGHT], self.leg.datas[Contact.FLIGHT]
+            self.ev["touchdown"] = {
+                "t": t_hit,
+                "v6_before": v.copy(),
+                "com_velocity_before": com_state(air, d, q, v)[1][[0, 2]],
+                "impulse_Ns": imp["impulse_Ns"],
+                "energy_before_J": imp["energy_before_J"],
+                "energy_lost_J": imp["energy_lost_J"],
+            }
+        s.toe = np.array([q[0], 0.0])
+        s.q, s.v = q[2:].copy(), imp["v6"][2:].copy()
+        s.contact = Contact.TOE_PIVOT
+        rest = self.dt - (t_hit - s.t)  # the rest of the control period on the toe, same torques
+        if rest > 1e-12:
+            s.q, s.v = self.integrate(
+                s.contact, s.q, s.v, step, rest / self.substeps, self.substeps
+            )
+        return Flow.RECHECK
+
+    def end_of_tick(self, s: HybridState, v6: np.ndarray) -> bool:
+        """At rest on the flat foot for ``rest_duration_s``."""
+        cfg = self.cfg
+        if s.contact == Contact.FLAT_FOOT and np.abs(s.v).max() < cfg.rest_speed_rad_per_s:
+            self.at_rest_since = s.t if self.at_rest_since is None else self.at_rest_since
+            if s.t - self.at_rest_since >= cfg.rest_duration_s - 1e-12:
+                self.ev["rest_time_s"] = self.at_rest_since
+                self.ev["end"] = "rest"
+                return True
+        else:
+            self.at_rest_since = None
+        return False
 
 
 def _summary(leg, cfg, arr, ev, friction_max, cop_violation) -> dict:
-    stance = arr["phase"] != int(Contact.FLIGHT)
-    names = cfg.actuators.names
-    dt = np.diff(arr["t"], append=arr["t"][-1])
-    power = arr["tau"] * arr["v"][:, 3:]
+    stance = stance_mask(arr["phase"])
+    power = joint_power_W(arr["tau"], arr["v"][:, 3:])
     td = ev["touchdown"]
     q_end = arr["q"][-1]
     lo, hi = leg.lower_limits_rad, leg.upper_limits_rad
@@ -299,12 +254,8 @@ def _summary(leg, cfg, arr, ev, friction_max, cop_violation) -> dict:
             if stance.any()
             else 0.0
         ),
-        "max_abs_torque_Nm": {
-            n: float(np.abs(arr["tau"][:, i]).max()) for i, n in enumerate(names)
-        },
-        "negative_work_J": {
-            n: float(np.sum(np.clip(power[:, i], None, 0.0) * dt)) for i, n in enumerate(names)
-        },
+        "max_abs_torque_Nm": max_abs_torque_Nm(arr["tau"]),
+        "negative_work_J": negative_work_J(power, arr["t"]),
         "saturation_fraction_stance": float(arr["saturated"][stance].any(axis=1).mean())
         if stance.any()
         else 0.0,
@@ -316,7 +267,7 @@ def _summary(leg, cfg, arr, ev, friction_max, cop_violation) -> dict:
         "max_friction_ratio": friction_max,
         "friction_coefficient": cfg.friction_coefficient,
         "friction_cone_violated": bool(friction_max > cfg.friction_coefficient + 1e-9),
-        "max_cop_outside_support_m": max(cop_violation, 0.0),
+        "max_cop_outside_support_m": cop_violation,
         "mass_kg": leg.mass_kg,
         "gravity_mps2": leg.gravity_mps2,
     }
