@@ -25,14 +25,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from jumpctl.exceptions import ParameterError
 
 __all__ = [
+    "TorqueSpeedEnvelope",
     "DCMotor",
     "Actuator",
+    "MuscleTorqueGenerator",
     "ActuatorSet",
     "MAXON_RE40_48V",
     "default_actuators",
@@ -49,6 +52,39 @@ def _positive(name: str, value: float, allow_zero: bool = False) -> None:
         raise ParameterError(
             name, value, "must be a finite number " + (">= 0" if allow_zero else "> 0")
         )
+
+
+@runtime_checkable
+class TorqueSpeedEnvelope(Protocol):
+    """A joint torque source bounded by a torque–speed envelope (a geared motor, a muscle group).
+
+    The envelope is the line τ_max(ω) = c0 − c1 ω, τ_min(ω) = −c0 − c1 ω, capped at
+    ±``stall_torque_Nm``; the simulator saturates on :meth:`torque_limits`, the optimiser uses
+    :meth:`torque_speed_line`.
+    """
+
+    @property
+    def stall_torque_Nm(self) -> float:
+        """Joint torque available at zero speed [N·m]."""
+        ...
+
+    @property
+    def no_load_speed_rad_per_s(self) -> float:
+        """Joint speed at which the available torque vanishes [rad/s]."""
+        ...
+
+    @property
+    def reflected_inertia_kg_m2(self) -> float:
+        """Inertia the source adds at the joint [kg·m²]."""
+        ...
+
+    def torque_limits(self, joint_speed_rad_per_s: float | np.ndarray) -> tuple:
+        """Lowest and highest joint torque available at a joint speed [N·m]."""
+        ...
+
+    def torque_speed_line(self) -> tuple[float, float]:
+        """(c0 [N·m], c1 [N·m·s/rad]) of the envelope's line."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -185,14 +221,107 @@ class Actuator:
 
 
 @dataclass(frozen=True)
+class MuscleTorqueGenerator:
+    """A muscle group's joint torque generator: a linear torque–velocity envelope.
+
+    τ_max(ω) = τ₀ (1 − ω/ω_max), τ_min(ω) = −τ₀ (1 + ω/ω_max), capped at ±τ_cap in both
+    directions (τ_cap = τ₀ unless ``torque_cap_Nm`` lowers it): the linear approximation of a
+    muscle's concentric force–velocity relation, without activation dynamics or inertia.
+
+    Attributes:
+        name: What it stands for (e.g. "knee extensors (Anderson et al. 2007)").
+        peak_torque_Nm: Peak isometric torque τ₀ [N·m] (> 0).
+        max_speed_rad_per_s: Joint speed ω_max at which the torque vanishes [rad/s] (> 0).
+        torque_cap_Nm: Lower cap on |τ| [N·m] (None: τ₀).
+    """
+
+    name: str
+    peak_torque_Nm: float
+    max_speed_rad_per_s: float
+    torque_cap_Nm: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("peak_torque_Nm", self.peak_torque_Nm)
+        _positive("max_speed_rad_per_s", self.max_speed_rad_per_s)
+        if self.torque_cap_Nm is not None:
+            _positive("torque_cap_Nm", self.torque_cap_Nm)
+
+    @property
+    def stall_torque_Nm(self) -> float:
+        """Joint torque at zero speed [N·m] (the cap applied)."""
+        return float(self.torque_limits(0.0)[1])
+
+    @property
+    def no_load_speed_rad_per_s(self) -> float:
+        """ω_max [rad/s]."""
+        return self.max_speed_rad_per_s
+
+    @property
+    def reflected_inertia_kg_m2(self) -> float:
+        """No inertia of its own [kg·m²] (the segments carry the muscle mass)."""
+        return 0.0
+
+    # The line is evaluated as k_t (V − k_t ω) / R with V = 1, k_t = 1/ω_max, R = k_t/τ₀ — the
+    # floating-point arithmetic of the 1 V direct-drive DC motor that represented a muscle before,
+    # so every result is bit-identical to it; mathematically it is τ₀ (1 − ω/ω_max).
+    def _kt_r(self) -> tuple[float, float]:
+        kt = 1.0 / self.max_speed_rad_per_s
+        return kt, kt * 1.0 / self.peak_torque_Nm
+
+    def torque_speed_line(self) -> tuple[float, float]:
+        """(c0, c1) = (τ₀ [N·m], τ₀/ω_max [N·m·s/rad])."""
+        kt, r = self._kt_r()
+        return kt / r, kt * kt / r
+
+    def torque_limits(self, joint_speed_rad_per_s: float | np.ndarray) -> tuple:
+        """Lowest and highest joint torque at a joint speed [N·m]."""
+        kt, r = self._kt_r()
+        w = np.asarray(joint_speed_rad_per_s, dtype=float)
+        tau_cap = self.peak_torque_Nm if self.torque_cap_Nm is None else self.torque_cap_Nm
+        cap = kt * (tau_cap / kt)
+        return np.maximum(kt * (-1.0 - kt * w) / r, -cap), np.minimum(kt * (1.0 - kt * w) / r, cap)
+
+    # The envelope as the equivalent 1 V direct-drive DC motor, for readers of the motor model
+    # (``jumpctl.ocp.problem.actuator_lines`` and the ``actuators`` record of ``summary.json``);
+    # new code reads :meth:`torque_speed_line`.
+    @property
+    def motor(self) -> DCMotor:
+        """The equivalent 1 V DC motor (stall τ₀, no-load speed ω_max, no rotor)."""
+        return DCMotor(self.name, 1.0, self.peak_torque_Nm, self.max_speed_rad_per_s, 0.0)
+
+    @property
+    def gear_ratio(self) -> float:
+        """1 (direct drive) for the motor model's readers."""
+        return 1.0
+
+    @property
+    def gear_efficiency(self) -> float:
+        """1 for the motor model's readers."""
+        return 1.0
+
+    @property
+    def voltage_V(self) -> float:
+        """1 V, the equivalent motor's supply, for the motor model's readers."""
+        return 1.0
+
+    @property
+    def current_limit_A(self) -> float | None:
+        """The cap as the equivalent motor's current limit τ_cap/k_t [A] (None: no cap)."""
+        if self.torque_cap_Nm is None:
+            return None
+        return self.torque_cap_Nm / self.motor.torque_constant_Nm_per_A
+
+
+@dataclass(frozen=True)
 class ActuatorSet:
     """Actuators of the leg's joints; a joint mapped to ``None`` has no motor (passive).
 
     Attributes:
-        joints: Joint name → :class:`Actuator` or ``None``, for ankle, knee and hip.
+        joints: Joint name → a torque source (:class:`Actuator`, :class:`MuscleTorqueGenerator`)
+            or ``None``, for ankle, knee and hip.
     """
 
-    joints: Mapping[str, Actuator | None] = field(
+    joints: Mapping[str, TorqueSpeedEnvelope | None] = field(
         default_factory=lambda: {"ankle": Actuator(), "knee": Actuator(), "hip": Actuator()}
     )
 
@@ -233,7 +362,7 @@ class ActuatorSet:
         out = np.clip(tau, lo, hi)
         return out, np.abs(out - tau) > 1e-9
 
-    def with_joint(self, name: str, actuator: Actuator | None) -> ActuatorSet:
+    def with_joint(self, name: str, actuator: TorqueSpeedEnvelope | None) -> ActuatorSet:
         """Copy with one joint's actuator replaced."""
         joints = dict(self.joints)
         if name not in joints:
@@ -242,15 +371,16 @@ class ActuatorSet:
         return ActuatorSet(joints)
 
 
-def torque_limited(
-    base: Actuator, torque_limit_Nm: float, field: str = "torque_limit_Nm"
-) -> Actuator:
-    """``base`` with its output torque capped at ``torque_limit_Nm`` [N·m] by a current limit.
+def torque_limited(base, torque_limit_Nm: float, field: str = "torque_limit_Nm"):
+    """``base`` with its output torque capped at ``torque_limit_Nm`` [N·m].
 
-    The amplifier's current limit becomes i_max = τ / (η N k_t); the torque–speed line is
-    unchanged. ``field`` names the parameter in the error of a non-positive limit.
+    For an :class:`Actuator` the amplifier's current limit becomes i_max = τ / (η N k_t); for a
+    :class:`MuscleTorqueGenerator` the cap is set directly. The torque–speed line is unchanged.
+    ``field`` names the parameter in the error of a non-positive limit.
     """
     _positive(field, torque_limit_Nm)
+    if isinstance(base, MuscleTorqueGenerator):
+        return replace(base, torque_cap_Nm=torque_limit_Nm)
     kt = base.motor.torque_constant_Nm_per_A
     return replace(
         base, current_limit_A=torque_limit_Nm / (base.gear_efficiency * base.gear_ratio * kt)

@@ -383,39 +383,36 @@ def human_actuators(subject: HumanSubject | None = None, legs: int = 2):
     Each joint gets a torque–velocity line ``τ_max (1 − ω/ω_max)``, the linear approximation of
     a muscle's concentric force–velocity relation, with the peak isometric torque of Anderson et
     al. (2007) (extensors, scaled by the subject's weight × height, times ``legs``) and ω_max
-    from :data:`MAX_JOINT_SPEED_RAD_PER_S`, capped at τ_max in both directions. It reuses the
-    motor model of :mod:`jumpctl.model.actuators` with a direct drive and no rotor inertia, so the
-    optimiser's constraints apply unchanged. Flexor torques are taken as large as the
-    extensors' (a jump needs extension; this overestimates flexor strength).
+    from :data:`MAX_JOINT_SPEED_RAD_PER_S`, capped at τ_max in both directions
+    (:class:`~jumpctl.model.actuators.MuscleTorqueGenerator`, the same torque–speed envelope as
+    a motor, so the optimiser's constraints apply unchanged). Flexor torques are taken as large
+    as the extensors' (a jump needs extension; this overestimates flexor strength).
     """
-    from jumpctl.model.actuators import Actuator, ActuatorSet, DCMotor
+    from jumpctl.model.actuators import ActuatorSet, MuscleTorqueGenerator
 
     s = subject or CHAPTER_MEAN_SUBJECT
     wh = s.mass_kg * 9.81 * s.height_m
     joints = {}
     for name in ("ankle", "knee", "hip"):
-        tau = legs * ANDERSON_2007_PEAK_TORQUE[s.sex][name] * wh
-        motor = DCMotor(
+        joints[name] = MuscleTorqueGenerator(
             name=f"{name} extensors (Anderson et al. 2007)",
-            nominal_voltage_V=1.0,
-            stall_torque_Nm=tau,
-            no_load_speed_rad_per_s=MAX_JOINT_SPEED_RAD_PER_S[name],
-            rotor_inertia_kg_m2=0.0,
+            peak_torque_Nm=legs * ANDERSON_2007_PEAK_TORQUE[s.sex][name] * wh,
+            max_speed_rad_per_s=MAX_JOINT_SPEED_RAD_PER_S[name],
         )
-        joints[name] = Actuator(motor=motor, gear_ratio=1.0)
     return ActuatorSet(joints)
 
 
 def torque_generators_from_summary(summary: dict):
     """The torque generators recorded in a human optimum's ``summary.json`` (``actuators``).
 
-    Rebuilds each joint's torque–velocity line from its recorded peak torque and maximum speed
-    exactly as :func:`human_actuators` builds it (direct drive, no rotor inertia).
+    Rebuilds each joint's torque–velocity line from its recorded peak torque
+    (``stall_torque_Nm``) and maximum speed (``no_load_speed_rad_per_s``) as
+    :func:`human_actuators` builds it.
 
     Raises:
         ParameterError: the summary has no usable ``actuators`` section.
     """
-    from jumpctl.model.actuators import Actuator, ActuatorSet, DCMotor
+    from jumpctl.model.actuators import ActuatorSet, MuscleTorqueGenerator
 
     rec = summary.get("actuators")
     if not isinstance(rec, dict) or set(rec) != {"ankle", "knee", "hip"}:
@@ -428,14 +425,11 @@ def torque_generators_from_summary(summary: dict):
             joints[name] = None
             continue
         try:
-            motor = DCMotor(
+            joints[name] = MuscleTorqueGenerator(
                 name=str(a["motor"]),
-                nominal_voltage_V=1.0,
-                stall_torque_Nm=float(a["stall_torque_Nm"]),
-                no_load_speed_rad_per_s=float(a["no_load_speed_rad_per_s"]),
-                rotor_inertia_kg_m2=0.0,
+                peak_torque_Nm=float(a["stall_torque_Nm"]),
+                max_speed_rad_per_s=float(a["no_load_speed_rad_per_s"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"actuators.{name}", a, f"is incomplete ({exc})") from exc
-        joints[name] = Actuator(motor=motor, gear_ratio=1.0)
     return ActuatorSet(joints)

@@ -4,7 +4,16 @@ import numpy as np
 import pytest
 
 from jumpctl.exceptions import ParameterError
-from jumpctl.model.actuators import MAXON_RE40_48V, Actuator, ActuatorSet, default_actuators
+from jumpctl.model.actuators import (
+    MAXON_RE40_48V,
+    Actuator,
+    ActuatorSet,
+    DCMotor,
+    MuscleTorqueGenerator,
+    TorqueSpeedEnvelope,
+    default_actuators,
+    torque_limited,
+)
 from jumpctl.model.leg import Contact
 
 
@@ -61,3 +70,76 @@ def test_weak_or_missing_ankle():
     assert default_actuators(ankle_motor=False).joints["ankle"] is None
     with pytest.raises(ParameterError, match="ankle_torque_limit_Nm"):
         default_actuators(ankle_torque_limit_Nm=0.0)
+
+
+def test_envelope_against_the_datasheet_line():
+    """RE 40 at 48 V behind 1:8, by hand: τ_max(ω) = min(20, 20 (1 − ω/ω₀)), ω₀ = 7580 rpm / 8."""
+    a = Actuator()
+    w0 = 7580 * 2 * math.pi / 60 / 8
+    c0, c1 = a.torque_speed_line()
+    # c0 = η N k_t V / R = 8 × 2.5 N·m; c1 = c0 / ω₀ (ideal motor, k_t = k_e)
+    assert c0 == pytest.approx(20.0, rel=1e-12)
+    assert c1 == pytest.approx(20.0 / w0, rel=1e-12)
+    for w in np.linspace(-1.5 * w0, 1.5 * w0, 13):
+        lo, hi = a.torque_limits(w)
+        assert hi == pytest.approx(min(20.0, 20.0 * (1 - w / w0)), abs=1e-9)
+        assert lo == pytest.approx(max(-20.0, -20.0 * (1 + w / w0)), abs=1e-9)
+    assert isinstance(a, TorqueSpeedEnvelope)
+
+
+def test_muscle_torque_generator_envelope():
+    m = MuscleTorqueGenerator("knee extensors", peak_torque_Nm=400.0, max_speed_rad_per_s=20.0)
+    assert isinstance(m, TorqueSpeedEnvelope)
+    assert m.stall_torque_Nm == pytest.approx(400.0, rel=1e-14)
+    assert m.no_load_speed_rad_per_s == 20.0
+    assert m.reflected_inertia_kg_m2 == 0.0
+    assert m.torque_speed_line() == pytest.approx((400.0, 20.0), rel=1e-14)
+    lo, hi = m.torque_limits(np.array([0.0, 10.0, 20.0, 30.0, -10.0]))
+    assert hi == pytest.approx([400.0, 200.0, 0.0, -200.0, 400.0])  # concentric: 400 (1 − ω/20)
+    assert lo == pytest.approx([-400.0, -400.0, -400.0, -400.0, -200.0])
+    capped = torque_limited(m, 150.0)
+    assert capped.stall_torque_Nm == pytest.approx(150.0, rel=1e-14)
+    assert capped.torque_limits(15.0)[1] == pytest.approx(100.0)  # the line still binds
+    assert capped.torque_speed_line() == m.torque_speed_line()
+    with pytest.raises(ParameterError, match="peak_torque_Nm"):
+        MuscleTorqueGenerator("x", peak_torque_Nm=0.0, max_speed_rad_per_s=1.0)
+
+
+def test_human_torque_generators_keep_the_motor_models_numbers():
+    """A muscle generator gives the lines a 1 V direct-drive DC motor of the same data gave."""
+    from jumpctl.model.human import HumanSubject, human_actuators, torque_generators_from_summary
+    from jumpctl.sim.summary import actuator_record
+
+    acts = human_actuators(HumanSubject())
+    for name, m in acts.joints.items():
+        ref = Actuator(
+            motor=DCMotor(name, 1.0, m.peak_torque_Nm, m.max_speed_rad_per_s, 0.0), gear_ratio=1.0
+        )
+        for w in (-5.0, 0.0, 3.0, 12.0):
+            assert np.allclose(m.torque_limits(w), ref.torque_limits(w), rtol=1e-12, atol=1e-9)
+        assert np.allclose(m.torque_speed_line(), ref.torque_speed_line(), rtol=1e-12)
+        assert m.stall_torque_Nm == pytest.approx(ref.stall_torque_Nm, rel=1e-12)
+        # what the optimiser's actuator lines read from the motor model
+        kt, r = m.motor.torque_constant_Nm_per_A, m.motor.terminal_resistance_ohm
+        assert kt * m.voltage_V / r == pytest.approx(m.torque_speed_line()[0], rel=1e-12)
+        capped = torque_limited(m, 100.0)
+        ref_capped = torque_limited(ref, 100.0)
+        assert capped.current_limit_A == pytest.approx(ref_capped.current_limit_A, rel=1e-12)
+    rebuilt = torque_generators_from_summary({"actuators": actuator_record(acts)})
+    for w in (-5.0, 0.0, 3.0):
+        got, want = rebuilt.torque_limits(np.full(3, w)), acts.torque_limits(np.full(3, w))
+        assert np.allclose(got, want, rtol=1e-12, atol=0)
+
+
+def test_muscle_numbers_are_bit_identical_to_the_1V_motor_they_replace():
+    """Results recorded with the 1 V DC-motor representation must not move."""
+    m = MuscleTorqueGenerator("hip", peak_torque_Nm=439.111674666, max_speed_rad_per_s=9.02335)
+    ref = Actuator(motor=DCMotor("hip", 1.0, 439.111674666, 9.02335, 0.0), gear_ratio=1.0)
+    w = np.linspace(-20, 20, 41)
+    for got, want in zip(m.torque_limits(w), ref.torque_limits(w), strict=True):
+        assert np.array_equal(got, want)
+    assert m.torque_speed_line() == ref.torque_speed_line()
+    assert m.stall_torque_Nm == ref.stall_torque_Nm
+    capped, ref_capped = torque_limited(m, 200.0), torque_limited(ref, 200.0)
+    for got, want in zip(capped.torque_limits(w), ref_capped.torque_limits(w), strict=True):
+        assert np.array_equal(got, want)
