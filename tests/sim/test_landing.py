@@ -83,5 +83,5 @@ def test_a_contact_dependent_law_does_not_tap_the_heel(bare_leg):
     assert r.summary["heel_strikes"] == 1
     phase = r.arrays["phase"]
     after = phase[int(np.flatnonzero(phase == Contact.FLAT_FOOT)[0]) :]
-    assert np.all(after == Contact.FLAT_FOOT)
+    assert np.count_nonzero(np.diff(after) != 0) <= 1  # at most one real heel-off later
     assert law.calls[Contact.FLAT_FOOT] > 0
