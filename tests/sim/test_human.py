@@ -110,6 +110,7 @@ def test_no_link_jump_tracks_reference_and_flight_is_ballistic():
     assert apex_sim == pytest.approx(s["jump_height_m"] + s["start_com_height_m"], abs=2e-3)
 
 
+@pytest.mark.slow
 def test_prefix_run_equals_full_run():
     cfg = HumanJumpConfig(
         link=HumanLink(k_at_N_per_m=8e5),

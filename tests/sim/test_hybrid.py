@@ -176,7 +176,6 @@ def test_link_free_flight_conserves_energy_and_is_ballistic(bare_leg):
     assert np.allclose(a["com_position"][flight, 1], c0[1] + v0[1] * t - g * t**2 / 2, atol=1e-10)
 
 
-@pytest.mark.slow
 def test_human_flight_ends_at_the_ballistic_apex():
     """Reference: t_apex = t_to + ż/g and z_apex = z_to + ż²/2g (closed form)."""
     cfg = HumanJumpConfig(link=HumanLink(k_at_N_per_m=8e5))

@@ -111,6 +111,7 @@ def test_diverging_run_is_a_simulation_error_and_a_failed_case(monkeypatch):
     _PREFIX_CACHE.clear()
 
 
+@pytest.mark.slow
 def test_cli_sweep_on_a_named_executor(tmp_path, capsys):
     from jumpctl.cli.main import main
 
