@@ -209,16 +209,15 @@ class LinkActivation:
 
 
 class HeelOff:
-    """Guard: on the flat foot the ground would have to pull the heel down (toe moment < 0).
+    """The heel-off event.
 
-    Reset: the foot pivots on the toe (pitch 0, pitch rate 0). With ``check_toe_law`` the switch
-    is made only if the heel really rises under the toe-pivot control law; otherwise (a law that
-    changes with the contact would make the heel tap at every tick) the toe-pivot law's torques
-    act on the flat foot and any remaining pull is recorded as ``ev["max_heel_pull_N"]``.
+    Guard: on the flat foot the ground would have to pull the heel down (toe moment < 0).
+    Reset: the foot pivots on the toe (pitch 0, pitch rate 0) if the heel really rises under the
+    toe-pivot control law. If it would not (a controller whose law changes with the contact
+    would otherwise make the heel tap at every tick: the flat-foot law lifts it, the toe-pivot
+    law puts it down), the toe-pivot law's torques act on the flat foot and any remaining pull
+    is recorded as ``ev["max_heel_pull_N"]`` [N].
     """
-
-    def __init__(self, check_toe_law: bool = False) -> None:
-        self.check_toe_law = check_toe_law
 
     def guard(self, sc: Scenario, s: HybridState, step: Step) -> bool:
         """Flat foot and a negative ground moment about the toe."""
@@ -227,17 +226,16 @@ class HeelOff:
     def reset(self, sc: Scenario, s: HybridState, step: Step) -> tuple[Flow, Step]:
         """Switch to the toe pivot, or keep the flat foot under the toe-pivot law."""
         q4, v4 = np.concatenate([[0.0], s.q]), np.concatenate([[0.0], s.v])
-        if self.check_toe_law:
-            s4 = HybridState(s.t, Contact.TOE_PIVOT, q4, v4, s.toe)
-            step4 = sc.control(s4)
-            if not step4.a[0] > 0.0:
-                # the heel stays down under the toe-pivot law: apply that law's torques on the
-                # flat foot (the heel's force is then about zero, not a pull)
-                step = sc.with_torques(s, step, step4)
-                if step.wrench.moment_toe_Nm < 0.0:
-                    pull = -step.wrench.moment_toe_Nm / (-float(sc.leg.heel_in_foot[0]))
-                    sc.ev["max_heel_pull_N"] = max(sc.ev.setdefault("max_heel_pull_N", 0.0), pull)
-                return Flow.NEXT, step
+        s4 = HybridState(s.t, Contact.TOE_PIVOT, q4, v4, s.toe)
+        step4 = sc.control(s4)
+        if not step4.a[0] > 0.0:
+            # the heel stays down under the toe-pivot law: apply that law's torques on the
+            # flat foot (the heel's force is then about zero, not a pull)
+            step = sc.with_torques(s, step, step4)
+            if step.wrench.moment_toe_Nm < 0.0:
+                pull = -step.wrench.moment_toe_Nm / (-float(sc.leg.heel_in_foot[0]))
+                sc.ev["max_heel_pull_N"] = max(sc.ev.setdefault("max_heel_pull_N", 0.0), pull)
+            return Flow.NEXT, step
         s.q, s.v, s.contact = q4, v4, Contact.TOE_PIVOT
         if sc.ev.get("heel_off_time_s") is None:
             sc.ev["heel_off_time_s"] = s.t

@@ -157,7 +157,7 @@ class _Landing(MotorScenario):
         }
         self.at_rest_since: float | None = None
         self.events = (
-            hybrid.HeelOff(check_toe_law=True),
+            hybrid.HeelOff(),
             hybrid.HeelPivotEnd(),
             hybrid.TakeOff(),
             hybrid.HeelStrike(),

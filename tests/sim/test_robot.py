@@ -4,13 +4,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from jumpctl.control.base import ControlOutput, Mode
 from jumpctl.control.squat_jump import JumpControllerParams
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import load_result, write_result
 from jumpctl.model.dynamics import ground_wrench
 from jumpctl.model.leg import Contact
 from jumpctl.model.link import Activation
-from jumpctl.sim.robot import SimulationConfig, simulate
+from jumpctl.sim.robot import SimulationConfig, simulate, simulate_with_controller
 
 
 @pytest.fixture(scope="module")
@@ -184,3 +185,22 @@ def test_too_weak_motors_are_reported(leg):
     acts = default_actuators(torque_limit_Nm=3.0)
     with pytest.raises(ParameterError, match="stall torques"):
         simulate(SimulationConfig(link=None, actuators=acts))
+
+
+class _FlatFootKick:
+    """A contact-dependent law: plantarflexion on the flat foot (it would lift the heel), nothing
+    on the toe (the heel would drop back)."""
+
+    def step(self, contact, q, v, known_force, time_s):
+        tau = np.array([-12.0, 0.0, 0.0]) if contact == Contact.FLAT_FOOT else np.zeros(3)
+        return ControlOutput(tau, Mode.PUSH, float("nan"))
+
+
+def test_push_off_with_a_contact_dependent_law_does_not_tap_the_heel(leg):
+    """The heel-off event checks the toe-pivot law (before: 200 heel strikes in 200 ticks)."""
+    r = simulate_with_controller(SimulationConfig(link=None, max_time_s=0.2), leg, _FlatFootKick())
+    s, a = r.summary, r.arrays
+    assert s["heel_strikes"] == 0 and s["heel_off_time_s"] is None
+    assert np.all(a["phase"] == Contact.FLAT_FOOT)
+    # the toe-pivot law's torques act on the flat foot
+    assert np.all(a["tau"] == 0.0) and np.all(a["tau_cmd"] == 0.0)
