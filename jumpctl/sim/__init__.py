@@ -1,6 +1,8 @@
-"""Simulation: the plant and its integrator, the hybrid contact loop, the scenarios on it.
+"""Simulation: the plant and its integrator, the one hybrid contact loop, the scenarios on it.
 
-The robot's squat jump (:mod:`.robot`), the human jump (:mod:`.human`) and the landing
-(:mod:`.landing`) are set-ups on the same plant (:mod:`.plant`); :mod:`.summary` turns a run's
-log into ``summary.json``.
+:mod:`.hybrid` is the loop (events as guard + reset: link activation, heel-off, take-off, heel
+strike, touchdown); the robot's squat jump (:mod:`.robot`), the human jump (:mod:`.human`, its
+start and reference in :mod:`.human_start`) and the landing (:mod:`.landing`) are thin set-ups
+on it over the same plant (:mod:`.plant`); :mod:`.summary` holds the metrics over a run's arrays
+and the robot's ``summary.json``.
 """
