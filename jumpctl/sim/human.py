@@ -23,31 +23,37 @@ COG height does not depend on the knee to first order), so the jump starts sligh
 from __future__ import annotations
 
 import math
-import os
-import threading
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import brentq
 
 from jumpctl.control.cog import CogController, CogControllerParams, Trajectory1D
 from jumpctl.exceptions import ParameterError, SimulationError
-from jumpctl.io.atomic import atomic_write_text
-from jumpctl.model.dynamics import com_state, ground_wrench, whole_body_com
-from jumpctl.model.human import (
-    HumanDescription,
-    HumanLink,
-    HumanSubject,
-    build_human_urdf,
-    passive_moments,
-)
-from jumpctl.model.impact import impact_velocity_change
+from jumpctl.model.dynamics import com_state, ground_wrench
+from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
+from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation
+from jumpctl.sim import hybrid
+from jumpctl.sim.human_start import (
+    CmjProfile,
+    SampledTrajectory,
+    StartPosture,
+    start_com_above_ankle,
+    start_posture,
+)
+from jumpctl.sim.hybrid import Flow, HybridState, Log, Scenario, Step
 from jumpctl.sim.plant import Plant, rk4_steps
-from jumpctl.sim.robot import _LOG_KEYS, SimulationResult
+from jumpctl.sim.robot import LOG_KEYS, SimulationResult
+from jumpctl.sim.summary import (
+    ballistic_flight,
+    joint_power_W,
+    max_abs_torque_Nm,
+    net_work_J,
+    positive_work_J,
+    stance_mask,
+)
 
 __all__ = [
     "SampledTrajectory",
@@ -61,177 +67,6 @@ __all__ = [
     "HumanPrefix",
     "human_prefix",
 ]
-
-_LEG_CACHE: dict[tuple[HumanSubject, int], LegModel] = {}
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("JUMPCTL_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "jumpctl"
-
-
-def human_leg(subject: HumanSubject) -> LegModel:
-    """The subject's :class:`LegModel` (URDF written once into the cache, models reused).
-
-    One model per thread: Pinocchio's data objects must not be shared between threads.
-    """
-    key = (subject, threading.get_ident())  # Pinocchio data are not shared between threads
-    leg = _LEG_CACHE.get(key)
-    if leg is None:
-        urdf = build_human_urdf(HumanDescription.from_subject(subject))
-        text = urdf.write_xml_string()
-        text = text.decode() if isinstance(text, bytes) else text
-        path = _cache_dir() / "human" / f"{urdf.robot.name}.urdf"
-        if not path.is_file() or path.read_text() != text:
-            atomic_write_text(path, text)
-        leg = LegModel(path)
-        leg.urdf_text = text  # type: ignore[attr-defined]
-        _LEG_CACHE[key] = leg
-    return leg
-
-
-@dataclass(frozen=True)
-class StartPosture:
-    """Quiet stance the jump starts from (foot flat, COG above the toe, at rest).
-
-    The chapter's subjects started "on their toes and in the erected position" (§2.2.1): the
-    foot is pitched up about the toe by ``foot_pitch_rad`` and held there until activation.
-
-    Attributes:
-        foot_pitch_rad: Foot angle to the ground q₁ [rad] (heel raised: > 0).
-        knee_angle_rad: Knee flexion [rad].
-        hip_angle_rad: Hip flexion [rad].
-    """
-
-    foot_pitch_rad: float = math.radians(20.0)
-    knee_angle_rad: float = math.radians(15.0)
-    hip_angle_rad: float = math.radians(15.0)
-
-    def __post_init__(self) -> None:
-        for f in ("foot_pitch_rad", "knee_angle_rad", "hip_angle_rad"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ParameterError(f, v, "must be a finite number")
-        if not 0.0 <= self.foot_pitch_rad < math.radians(60.0):
-            raise ParameterError("foot_pitch_rad", self.foot_pitch_rad, "must be in [0, 60) deg")
-
-
-def start_posture(leg: LegModel, spec: StartPosture | None = None) -> np.ndarray:
-    """Joint angles (ankle, knee, hip) [rad] with the COG above the toe (eq. 5).
-
-    Raises:
-        ParameterError: no ankle angle within its limits puts the COG above the toe.
-    """
-    spec = spec or StartPosture()
-    lo, hi = leg.lower_limits_rad[0], leg.upper_limits_rad[0]
-
-    def x_com(ankle: float) -> float:
-        q = np.array([spec.foot_pitch_rad, ankle, spec.knee_angle_rad, spec.hip_angle_rad])
-        return float(whole_body_com(leg, Contact.TOE_PIVOT, q, np.zeros(4))[0][0])
-
-    if x_com(lo) * x_com(hi) > 0:
-        raise ParameterError(
-            "start posture",
-            (spec.knee_angle_rad, spec.hip_angle_rad),
-            "cannot put the COG above the toe",
-        )
-    return np.array([brentq(x_com, lo, hi, xtol=1e-12), spec.knee_angle_rad, spec.hip_angle_rad])
-
-
-@dataclass(frozen=True)
-class CmjProfile:
-    """The desired COG height above the ankle of a countermovement jump (a virtual subject).
-
-    From the start height y₀ the COG descends by ``depth_m`` in ``descent_s`` (minimum jerk, at
-    rest at the bottom), then rises to y₀ − ``final_offset_m`` in ``ascent_s`` along
-    ``2τ³ − τ⁴`` (τ = t/T), which starts at rest and ends at its top speed 2·Δ/T with zero
-    acceleration; from then on y_TA^d holds, so the controller decelerates the body and the
-    feet leave the ground. The offset keeps the push-off away from the configuration where the
-    COG height stops depending on the knee (eq. 10 becomes singular there).
-
-    Attributes:
-        depth_m: Countermovement depth below y₀ [m].
-        descent_s: Duration of the descent [s].
-        ascent_s: Duration of the push-off [s].
-        final_offset_m: End of the push-off below y₀ [m].
-    """
-
-    depth_m: float = 0.30
-    descent_s: float = 0.55
-    ascent_s: float = 0.30
-    final_offset_m: float = 0.05
-
-    def __post_init__(self) -> None:
-        for f in ("depth_m", "descent_s", "ascent_s"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f, v, "must be a finite number > 0")
-        if not (0 <= self.final_offset_m < self.depth_m):
-            raise ParameterError("final_offset_m", self.final_offset_m, "must be in [0, depth_m)")
-
-    @property
-    def duration_s(self) -> float:
-        """Descent plus push-off [s]."""
-        return self.descent_s + self.ascent_s
-
-    def trajectory(self, y0_m: float) -> Trajectory1D:
-        """``f(t) -> (y, ẏ, ÿ)`` starting at height ``y0_m`` [m]."""
-        d, T1, T2 = self.depth_m, self.descent_s, self.ascent_s
-        rise = d - self.final_offset_m
-
-        def f(t: float) -> tuple[float, float, float]:
-            if t <= 0:
-                return y0_m, 0.0, 0.0
-            if t < T1:
-                s = t / T1
-                p = 10 * s**3 - 15 * s**4 + 6 * s**5
-                dp = (30 * s**2 - 60 * s**3 + 30 * s**4) / T1
-                ddp = (60 * s - 180 * s**2 + 120 * s**3) / T1**2
-                return y0_m - d * p, -d * dp, -d * ddp
-            if t < T1 + T2:
-                s = (t - T1) / T2
-                p = 2 * s**3 - s**4
-                dp = (6 * s**2 - 4 * s**3) / T2
-                ddp = (12 * s - 12 * s**2) / T2**2
-                return y0_m - d + rise * p, rise * dp, rise * ddp
-            return y0_m - d + rise, 0.0, 0.0
-
-        return f
-
-
-@dataclass(frozen=True, eq=False)
-class SampledTrajectory:
-    """A sampled y_TA^d(t) (e.g. measured), linearly interpolated; held after its end.
-
-    Attributes:
-        t_s: Sample times from the start of the simulation [s] (ascending, from 0).
-        y_m: y_TA^d [m].
-        v_mps: ẏ_TA^d [m/s].
-        a_mps2: ÿ_TA^d [m/s²].
-        key: Identity used for caching (e.g. a hash of the source file).
-    """
-
-    t_s: np.ndarray
-    y_m: np.ndarray
-    v_mps: np.ndarray
-    a_mps2: np.ndarray
-    key: str = ""
-
-    def __call__(self, t: float) -> tuple[float, float, float]:
-        """(y, ẏ, ÿ) at time t [s]."""
-        if t >= self.t_s[-1]:
-            return float(self.y_m[-1]), 0.0, 0.0
-        return (
-            float(np.interp(t, self.t_s, self.y_m)),
-            float(np.interp(t, self.t_s, self.v_mps)),
-            float(np.interp(t, self.t_s, self.a_mps2)),
-        )
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, SampledTrajectory) and other.key == self.key
 
 
 @dataclass(frozen=True)
@@ -307,7 +142,7 @@ class _HumanPlant(Plant):
         return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau), q, v, h, n)
 
 
-_KEYS = _LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")
+_KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")
 
 
 @dataclass
@@ -322,14 +157,6 @@ class HumanPrefix:
     states: list[tuple[np.ndarray, np.ndarray]]
     log: dict[str, list]
     toe_torques: list[float]
-
-
-def start_com_above_ankle(leg: LegModel, q_toe: np.ndarray) -> float:
-    """y_TA of a toe-pivot configuration (pitch, ankle, knee, hip) [m]."""
-    com = whole_body_com(leg, Contact.TOE_PIVOT, q_toe, np.zeros(4))[0]
-    m, d = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
-    pin.framesForwardKinematics(m, d, q_toe)
-    return float(com[2]) - float(d.oMf[leg.frames[Contact.TOE_PIVOT].ankle].translation[2])
 
 
 def _reference(leg: LegModel, cfg: HumanJumpConfig, q_toe: np.ndarray) -> Trajectory1D:
@@ -385,141 +212,163 @@ def _run(
         raise SimulationError(f"the simulation diverged ({exc})") from exc
 
 
+class _HumanJump(Scenario):
+    """The human jump: COG controller, passive springs and link as known forces, apex end."""
+
+    def __init__(self, leg: LegModel, cfg: HumanJumpConfig, keep_states: bool, ctrl) -> None:
+        self.leg, self.cfg, self.keep_states, self.ctrl = leg, cfg, keep_states, ctrl
+        self.plant = _HumanPlant(leg, cfg)
+        self.dt, self.substeps = 1.0 / cfg.control_rate_Hz, cfg.substeps
+        self.log = Log(_KEYS)
+        self.ev = {
+            "activation_time_s": None,
+            "activation_knee_angle_rad": None,
+            "heel_off_time_s": None,
+            "takeoff": None,
+            "apex_time_s": None,
+            "heel_strikes": 0,
+            "max_toe_torque_Nm": 0.0,
+        }
+        self.states: list = []
+        self.toe_torques: list[float] = []
+        self.knee_max = -math.inf
+        self.hold = self.hold_inertia = np.zeros(3)
+        self.activation = hybrid.LinkActivation()
+        self.events = (hybrid.HeelOff(), hybrid.TakeOff(), hybrid.HeelStrike())
+
+    def before_tick(self, s: HybridState) -> None:
+        """Keep the stance state of every tick (a prefix for sweeps)."""
+        if self.keep_states and s.contact != Contact.FLIGHT:
+            self.states.append((s.q.copy(), s.v.copy()))
+
+    def activation_due(self, s: HybridState) -> bool:
+        """At the activation time, or when the knee extends back through the activation angle."""
+        act = self.cfg.activation
+        nb = self.leg.n_base(s.contact)
+        qk, vk = s.q[nb + 1], s.v[nb + 1]
+        self.knee_max = max(self.knee_max, qk)
+        return (act.time_s is not None and s.t >= act.time_s - 1e-12) or (
+            act.knee_angle_rad is not None
+            and _extending_through(self.knee_max, qk, vk, act.knee_angle_rad)
+        )
+
+    def heel_strike_enabled(self, s: HybridState) -> bool:
+        """Before activation the foot is held at its angle (the virtual toe joint)."""
+        return self.plant.rest_length_m is not None
+
+    def control(self, s: HybridState) -> Step:
+        """COG controller in stance (PD hold of the take-off posture in flight)."""
+        leg, contact, q, v = self.leg, s.contact, s.q, s.v
+        nb = leg.n_base(contact)
+        activated = self.plant.rest_length_m is not None
+        Q, ls, pas = self.plant.known_force(contact, q, v)
+        if contact == Contact.FLIGHT:
+            # muscles hold the take-off posture: PD with a 20 rad/s bandwidth per joint
+            tau_j = self.hold_inertia * (400.0 * (self.hold - q[3:]) - 40.0 * v[3:])
+            tau = np.concatenate([np.zeros(3), tau_j])
+            return Step(None, tau_j, None, tau, Q, ls, extra=pas)
+        out = self.ctrl.step(contact, q, v, Q, s.t, activated)
+        tau_j = out.tau_Nm
+        tau = np.concatenate([[out.toe_torque_Nm] if nb else [], tau_j])
+        a = pin.aba(leg.models[contact], leg.datas[contact], q, v, tau + Q).copy()
+        w = ground_wrench(leg, contact, q, v, a, s.toe, Q)
+        if not activated:
+            self.ev["max_toe_torque_Nm"] = max(self.ev["max_toe_torque_Nm"], abs(out.toe_torque_Nm))
+            self.toe_torques.append(abs(out.toe_torque_Nm))
+        return Step(out, tau_j, None, tau, Q, ls, a, w, pas)
+
+    def with_torques(self, s: HybridState, step: Step, other: Step) -> Step:
+        """``step`` with ``other``'s muscle torques (the root torque of the flat foot is none)."""
+        leg, contact = self.leg, s.contact
+        nb = leg.n_base(contact)
+        tau = np.concatenate([np.zeros(nb), other.tau])
+        a = pin.aba(leg.models[contact], leg.datas[contact], s.q, s.v, tau + step.known).copy()
+        w = ground_wrench(leg, contact, s.q, s.v, a, s.toe, step.known)
+        return Step(other.out, other.tau, None, tau, step.known, step.ls, a, w, step.extra)
+
+    def on_takeoff(self, s: HybridState, step: Step) -> Flow:
+        """Record the take-off; the muscles then hold the take-off posture."""
+        if self.keep_states:
+            self.states.pop()
+        leg = self.leg
+        air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+        com, vcom, _, _ = com_state(air, d, s.q, s.v)
+        self.ev["takeoff"] = {"t": s.t, "com": com[[0, 2]].copy(), "vcom": vcom[[0, 2]].copy()}
+        self.hold = s.q[3:].copy()
+        Hf = pin.crba(air, d, s.q)
+        self.hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
+        return Flow.RECHECK if self.cfg.simulate_flight else Flow.STOP
+
+    def on_heel_strike(self, s: HybridState, impact: dict) -> None:
+        """Count it."""
+        self.ev["heel_strikes"] += 1
+
+    def record(self, s: HybridState, step: Step) -> bool:
+        """Log the tick; the run ends at the apex of the flight."""
+        leg, out = self.leg, step.out
+        q6, v6 = leg.to_air(s.contact, s.q, s.v, s.toe)
+        if out is not None:  # in stance the controller has just evaluated the COM here
+            com, vcom = out.com_m, out.vcom_mps
+        else:
+            air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+            com, vcom, _, _ = com_state(air, d, q6, v6)
+        apex = s.contact == Contact.FLIGHT and vcom[2] <= 0.0
+        w = None if apex else step.wrench
+        tau = np.asarray(step.tau, float)
+        nan = float("nan")
+        self.log.append(
+            t=s.t,
+            q=q6,
+            v=v6,
+            tau=tau.copy(),
+            tau_cmd=tau.copy(),
+            saturated=np.zeros(3, bool),
+            phase=int(s.contact),
+            mode=2 if s.contact == Contact.FLIGHT else 0,
+            link_force_N=step.ls.tension_N,
+            link_length_m=step.ls.length_m,
+            link_generalized_force_Nm=step.ls.generalized_force[-3:].copy(),
+            passive_moment_Nm=np.asarray(step.extra, float).copy(),
+            com_position=com[[0, 2]].copy(),
+            com_velocity=vcom[[0, 2]].copy(),
+            grf=w.force_N.copy() if w is not None else np.zeros(2),
+            cop_x_m=w.cop_x_m if w is not None else nan,
+            com_height_ref_m=out.y_ta_ref_m + out.ankle_height_m if out is not None else nan,
+            y_ta_m=out.y_ta_m if out is not None else nan,
+            y_ta_ref_m=out.y_ta_ref_m if out is not None else nan,
+        )
+        if apex:
+            self.ev["apex_time_s"] = s.t
+        return apex
+
+
 def _run_unguarded(
     leg: LegModel,
     cfg: HumanJumpConfig,
     keep_states: bool,
     prefix: HumanPrefix | None,
 ):
-    plant = _HumanPlant(leg, cfg)
     q0 = start_posture(leg, cfg.start)
     pitch0 = cfg.start.foot_pitch_rad
     ref = _reference(leg, cfg, np.concatenate([[pitch0], q0]))
-    ctrl = CogController(leg, ref, cfg.controller, q0, pitch0)
-    dt = 1.0 / cfg.control_rate_Hz
-    h = dt / cfg.substeps
-    act = cfg.activation
-    contact = Contact.TOE_PIVOT
+    sc = _HumanJump(leg, cfg, keep_states, CogController(leg, ref, cfg.controller, q0, pitch0))
+    sc.ev["q_start"] = q0
     q, v = np.concatenate([[pitch0], q0]), np.zeros(4)
-    toe = np.zeros(2)
-    log: dict[str, list] = {k: [] for k in _KEYS}
-    ev: dict = {
-        "activation_time_s": None,
-        "activation_knee_angle_rad": None,
-        "heel_off_time_s": None,
-        "takeoff": None,
-        "apex_time_s": None,
-        "heel_strikes": 0,
-        "max_toe_torque_Nm": 0.0,
-        "q_start": q0,
-    }
-    states: list = []
-    toe_torques: list[float] = []
     k0 = 0
     if prefix is not None and cfg.link is not None:
         # start at the last prefix tick before activation (identical up to there)
-        k_act = _activation_tick(prefix, act, dt)
+        k_act = _activation_tick(prefix, cfg.activation, sc.dt)
         if k_act is not None and k_act > 0:
             k0 = k_act
             q, v = (x.copy() for x in prefix.states[k0])
             for key in _KEYS:
-                log[key] = list(prefix.log[key][:k0])
-            ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
-    n_ticks = int(round(cfg.max_time_s / dt))
-    hold = hold_inertia = np.zeros(3)
-    knee_max = -math.inf
-    if k0 > 0:
-        knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
-    for k in range(k0, n_ticks + 1):
-        t = k * dt
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationError("state is not finite (NaN or inf)", t)
-        flying = contact == Contact.FLIGHT
-        if keep_states and not flying:
-            states.append((q.copy(), v.copy()))
-        for _ in range(4):
-            nb = leg.n_base(contact)
-            if (
-                cfg.link is not None
-                and plant.rest_length_m is None
-                and ev["takeoff"] is None
-                and contact != Contact.FLIGHT
-            ):
-                qk, vk = q[nb + 1], v[nb + 1]
-                knee_max = max(knee_max, qk)
-                due = (act.time_s is not None and t >= act.time_s - 1e-12) or (
-                    act.knee_angle_rad is not None
-                    and _extending_through(knee_max, qk, vk, act.knee_angle_rad)
-                )
-                if due:
-                    plant.rest_length_m = plant.link_state(contact, q, v).length_m
-                    ev["activation_time_s"] = t
-                    ev["activation_knee_angle_rad"] = float(qk)
-            activated = plant.rest_length_m is not None
-            Q, ls, pas = plant.known_force(contact, q, v)
-            if contact == Contact.FLIGHT:
-                # muscles hold the take-off posture: PD with a 20 rad/s bandwidth per joint
-                tau_j = hold_inertia * (400.0 * (hold - q[3:]) - 40.0 * v[3:])
-                tau = np.concatenate([np.zeros(3), tau_j])
-                out = None
-                w = None
-            else:
-                out = ctrl.step(contact, q, v, Q, t, activated)
-                tau_j = out.tau_Nm
-                tau = np.concatenate([[out.toe_torque_Nm] if nb else [], tau_j])
-                a = pin.aba(leg.models[contact], leg.datas[contact], q, v, tau + Q).copy()
-                w = ground_wrench(leg, contact, q, v, a, toe, Q)
-                if not activated:
-                    ev["max_toe_torque_Nm"] = max(ev["max_toe_torque_Nm"], abs(out.toe_torque_Nm))
-                    toe_torques.append(abs(out.toe_torque_Nm))
-                if contact == Contact.FLAT_FOOT and w.moment_toe_Nm < 0.0:
-                    q, v = np.concatenate([[0.0], q]), np.concatenate([[0.0], v])
-                    contact = Contact.TOE_PIVOT
-                    if ev["heel_off_time_s"] is None:
-                        ev["heel_off_time_s"] = t
-                    continue
-                if w.force_N[1] <= 0.0:
-                    if keep_states:
-                        states.pop()
-                    q, v = leg.to_air(contact, q, v, toe)
-                    contact = Contact.FLIGHT
-                    com, vcom, _, _ = com_state(leg.models[contact], leg.datas[contact], q, v)
-                    ev["takeoff"] = {"t": t, "com": com[[0, 2]].copy(), "vcom": vcom[[0, 2]].copy()}
-                    plant.rest_length_m = None
-                    hold = q[3:].copy()
-                    Hf = pin.crba(leg.models[contact], leg.datas[contact], q)
-                    hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
-                    if not cfg.simulate_flight:
-                        break
-                    continue
-                if activated and contact == Contact.TOE_PIVOT and q[0] < 0.0 and v[0] < 0.0:
-                    H = pin.crba(leg.models[contact], leg.datas[contact], q)
-                    H = np.triu(H) + np.triu(H, 1).T
-                    S = np.eye(4)[:1]
-                    v = v + impact_velocity_change(H, S, -S @ v)
-                    q, v = q[1:].copy(), v[1:].copy()
-                    contact = Contact.FLAT_FOOT
-                    ev["heel_strikes"] += 1
-                    continue
-            break
-        if ev["takeoff"] is not None and not cfg.simulate_flight:
-            break
-        q6, v6 = leg.to_air(contact, q, v, toe)
-        if out is not None:  # in stance the controller has just evaluated the COM here
-            com, vcom = out.com_m, out.vcom_mps
-        else:
-            air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-            com, vcom, _, _ = com_state(air, d, q6, v6)
-        if contact == Contact.FLIGHT and vcom[2] <= 0.0:
-            ev["apex_time_s"] = t
-            _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, None, out)
-            break
-        _log(log, t, q6, v6, tau_j, contact, ls, pas, com, vcom, w, out)
-        if k == n_ticks:
-            break
-        q, v = plant.rk4(contact, q, v, tau, h, cfg.substeps)
-    ev["toe_torques"] = toe_torques
-    return log, ev, states
+                sc.log[key] = list(prefix.log[key][:k0])
+            sc.ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
+            sc.knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
+    state = HybridState(0.0, Contact.TOE_PIVOT, q, v, np.zeros(2))
+    hybrid.run(sc, state, k0, int(round(cfg.max_time_s / sc.dt)))
+    sc.ev["toe_torques"] = sc.toe_torques
+    return sc.log, sc.ev, sc.states
 
 
 def _activation_tick(prefix: HumanPrefix, act: Activation, dt: float) -> int | None:
@@ -538,33 +387,6 @@ def _activation_tick(prefix: HumanPrefix, act: Activation, dt: float) -> int | N
 def _extending_through(knee_max: float, knee: float, knee_rate: float, angle: float) -> bool:
     """The knee, after flexing beyond ``angle``, extends back through it [rad]."""
     return knee_max > angle and knee_rate < 0 and knee <= angle
-
-
-def _log(log, t, q6, v6, tau, contact, ls, pas, com, vcom, w, out) -> None:
-    log["t"].append(t)
-    log["q"].append(q6.copy())
-    log["v"].append(v6.copy())
-    log["tau"].append(np.asarray(tau, float).copy())
-    log["tau_cmd"].append(np.asarray(tau, float).copy())
-    log["saturated"].append(np.zeros(3, bool))
-    log["phase"].append(int(contact))
-    log["mode"].append(2 if contact == Contact.FLIGHT else 0)
-    log["link_force_N"].append(ls.tension_N)
-    log["link_length_m"].append(ls.length_m)
-    log["link_generalized_force_Nm"].append(ls.generalized_force[-3:].copy())
-    log["passive_moment_Nm"].append(np.asarray(pas, float).copy())
-    log["com_position"].append(com[[0, 2]].copy())
-    log["com_velocity"].append(vcom[[0, 2]].copy())
-    log["grf"].append(w.force_N.copy() if w is not None else np.zeros(2))
-    log["cop_x_m"].append(w.cop_x_m if w is not None else float("nan"))
-    if out is not None:
-        log["com_height_ref_m"].append(out.y_ta_ref_m + out.ankle_height_m)
-        log["y_ta_m"].append(out.y_ta_m)
-        log["y_ta_ref_m"].append(out.y_ta_ref_m)
-    else:
-        log["com_height_ref_m"].append(float("nan"))
-        log["y_ta_m"].append(float("nan"))
-        log["y_ta_ref_m"].append(float("nan"))
 
 
 def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
@@ -587,16 +409,11 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
     z0 = float(com[0, 1])
     if to is not None:
         z_to, vz = float(to["com"][1]), float(to["vcom"][1])
-        flight_h = vz**2 / (2 * g) if vz > 0 else 0.0
-        apex = z_to + flight_h
+        flight_h, apex = ballistic_flight(z_to, vz, g)
     else:
         z_to = vz = flight_h = apex = None
-    stance = phase != Contact.FLIGHT
-    names = ("ankle", "knee", "hip")
-    power = tau * v[:, 3:]
-    dts = np.diff(t, append=t[-1])
-    lq = np.asarray(log["link_generalized_force_Nm"])
-    link_power = lq * v[:, 3:]
+    stance = stance_mask(phase)
+    link_work = net_work_J(joint_power_W(np.asarray(log["link_generalized_force_Nm"]), v[:, 3:]), t)
     ka = ev["activation_knee_angle_rad"]
     s = {
         "model": "human",
@@ -622,17 +439,9 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
         "com_rise_from_start_m": (apex - z0) if to else None,
         "takeoff_com_height_m": z_to,
         "takeoff_com_velocity_mps": to["vcom"].tolist() if to else None,
-        "max_abs_torque_Nm": {
-            n: float(np.abs(tau[stance, i]).max()) if stance.any() else 0.0
-            for i, n in enumerate(names)
-        },
-        "positive_work_J": {
-            n: float(np.sum(np.clip(power[:, i], 0, None) * dts)) for i, n in enumerate(names)
-        },
-        "link_work_J": {
-            "knee": float(np.sum(link_power[:, 1] * dts)),
-            "ankle": float(np.sum(link_power[:, 0] * dts)),
-        },
+        "max_abs_torque_Nm": max_abs_torque_Nm(tau, stance),
+        "positive_work_J": positive_work_J(joint_power_W(tau, v[:, 3:]), t),
+        "link_work_J": {"knee": link_work["knee"], "ankle": link_work["ankle"]},
         "max_link_force_N": float(np.max(log["link_force_N"])) if len(t) else 0.0,
         "max_toe_torque_before_activation_Nm": ev["max_toe_torque_Nm"],
         # eq. (5) is held before activation; afterwards the COG's horizontal drift is reported
