@@ -62,6 +62,19 @@ def _view(a: argparse.Namespace) -> int:
         raise ParameterError("--speed", a.speed, "must be > 0")
     if a.fps <= 0:
         raise ParameterError("--fps", a.fps, "must be > 0")
+    if a.serve_seconds is not None and a.serve_seconds < 0:
+        raise ParameterError("--serve-seconds", a.serve_seconds, "must be >= 0 [s]")
+    if a.port is not None and not 0 < a.port < 65536:
+        raise ParameterError("--port", a.port, "must be in 1..65535")
+    if a.html is not None:
+        html = Path(a.html)
+        if html.is_dir() or str(a.html) in ("", "."):
+            raise ParameterError("--html", str(a.html), "must name a file, not a directory")
+        parent = html.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ParameterError("--html", str(a.html), f"{parent} is a file, not a directory")
     from jumpctl.viewer.meshcat_viewer import MODEL_URDFS
 
     with JumpViewer(MODEL_URDFS[summary["model"]](a.result), port=a.port) as viewer:
