@@ -60,3 +60,16 @@ def test_readme_python_snippets_parse_and_import_without_deprecated_names():
                 mod = importlib.import_module(node.module)
                 for alias in node.names:
                     assert hasattr(mod, alias.name), (node.module, alias.name)
+
+
+@pytest.mark.slow
+def test_readme_python_snippets_run_as_written(tmp_path, monkeypatch):
+    """Each ```python block of the README, executed in a fresh directory (slow: a sweep)."""
+    from jumpctl.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--out", "runs/simulate"]) == 0  # what the viewer snippet shows
+    for code in _readme_snippets():
+        namespace: dict = {}
+        exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102
+    assert (tmp_path / "runs" / "sweep" / "summary.json").is_file()
