@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from jumpctl import __version__
-from jumpctl.cli import human, optimal, viewing
+from jumpctl.cli import human, optimal, validate, viewing
 from jumpctl.cli import simulate as simulate_cmd
 from jumpctl.exceptions import JumpctlError, ParameterError, SimulationError
 
@@ -24,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jumpctl", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"jumpctl {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    for family in (simulate_cmd, optimal, viewing, human):
+    for family in (simulate_cmd, optimal, viewing, human, validate):
         family.add_parsers(sub)
     return p
 
@@ -33,7 +33,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``jumpctl`` command line; returns the exit status."""
     args = build_parser().parse_args(argv)
     try:
-        for family in (simulate_cmd, optimal, viewing, human):
+        for family in (simulate_cmd, optimal, viewing, human, validate):
             if args.command in family.COMMANDS:
                 return family.run(args)
         raise ParameterError("command", args.command, "unknown")  # pragma: no cover

@@ -1,0 +1,239 @@
+"""A validation of one result: the replays, ``validation.json``, the comparison figure.
+
+:func:`validate` runs the MuJoCo replays and returns the validation record (nothing written);
+:func:`write_validation` writes it into the result directory, beside its files and without
+touching them: ``validation.json``, ``validation.png`` and one ``mujoco_<mode>.npz`` per mode
+(the MuJoCo run at the recorded sample times, for the viewer), each written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from jumpctl.io.atomic import atomic_write, atomic_write_text
+from jumpctl.io.results import to_jsonable, write_npz_atomic
+from jumpctl.model.leg import LegModel
+from jumpctl.validate.engine import import_mujoco
+from jumpctl.validate.metrics import differences, mujoco_metrics, project_metrics
+from jumpctl.validate.mjcf import ContactSettings
+from jumpctl.validate.recording import Recording
+from jumpctl.validate.replay import MujocoRun, TrackingGains, replay
+
+__all__ = ["Validation", "validate", "sweep_settings", "write_validation", "VALIDATION_FILE"]
+
+VALIDATION_FILE = "validation.json"
+FIGURE_FILE = "validation.png"
+_SPREAD_KEYS = (
+    "jump_height_m",
+    "takeoff_time_s",
+    "toe_slip_m",
+    "max_penetration_push_off_m",
+    "max_friction_ratio_push_off",
+)
+
+
+@dataclass
+class Validation:
+    """The outcome of :func:`validate`.
+
+    Attributes:
+        record: The content of ``validation.json``.
+        runs: The MuJoCo replay per mode.
+        recording: The replayed result.
+    """
+
+    record: dict
+    runs: dict[str, MujocoRun]
+    recording: Recording
+
+
+def _on_recorded_times(run: MujocoRun, rec: Recording) -> dict[str, np.ndarray]:
+    """The MuJoCo run sampled at the recorded times (from the replay's start on)."""
+    t = rec.t_s[rec.start_index :]
+    A = run.arrays
+    t = t[t <= A["t"][-1] + 1e-12]
+    out = {"t": t}
+    for key in ("q", "v", "tau", "com_position", "com_velocity", "grf"):
+        a = A[key]
+        out[key] = np.stack([np.interp(t, A["t"], a[:, j]) for j in range(a.shape[1])], axis=1)
+    out["link_force_N"] = np.interp(t, A["t"], A["link_force_N"])
+    return out
+
+
+def _series_differences(run: MujocoRun, rec: Recording) -> dict:
+    s = _on_recorded_times(run, rec)
+    n = len(s["t"])
+    k0 = rec.start_index
+    R = rec.arrays
+    return {
+        "max_abs_com_height_difference_m": float(
+            np.max(np.abs(s["com_position"][:, 1] - R["com_position"][k0 : k0 + n, 1]))
+        ),
+        "max_abs_joint_angle_difference_rad": float(
+            np.max(np.abs(s["q"][:, 3:] - R["q"][k0 : k0 + n, 3:]))
+        ),
+        "compared_until_s": float(s["t"][-1]),
+    }
+
+
+def sweep_settings(base: ContactSettings) -> list[ContactSettings]:
+    """Contact settings of ``--sweep-contact``: softness ×½, ×2 and time step ×2, ×½."""
+    tc, ratio = base.solref
+    out = [base]
+    for f in (0.5, 2.0):
+        if tc * f >= 2 * base.timestep_s:
+            out.append(replace(base, solref=(tc * f, ratio)))
+    for f in (2.0, 0.5):
+        h = base.timestep_s * f
+        if tc >= 2 * h:
+            out.append(replace(base, timestep_s=h))
+    return out
+
+
+def validate(
+    rec: Recording,
+    modes: tuple[str, ...] = ("open", "tracked"),
+    settings: ContactSettings | None = None,
+    gains: TrackingGains | None = None,
+    sweep: bool = False,
+) -> Validation:
+    """Replay ``rec`` in MuJoCo in each mode and compare with the project's run.
+
+    Args:
+        rec: The recorded result.
+        modes: Replay modes (``open``, ``tracked``).
+        settings: Contact and integrator settings.
+        gains: PD gains of the tracked mode.
+        sweep: Also replay over :func:`sweep_settings` and report the spread.
+
+    Raises:
+        MissingExtraError: MuJoCo is not installed.
+        ModelError: the model cannot be represented in MuJoCo.
+        SimulationError: a replay diverged.
+    """
+    mujoco = import_mujoco()
+    cs = settings or ContactSettings()
+    gains = gains or TrackingGains()
+    leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
+    project = project_metrics(rec.arrays, leg, rec.start_index)
+    runs: dict[str, MujocoRun] = {}
+    per_mode: dict[str, dict] = {}
+    for mode in modes:
+        run = replay(rec, mode, cs, gains)
+        runs[mode] = run
+        mm = mujoco_metrics(run.arrays, leg, cs.sphere_radius_m)
+        per_mode[mode] = {
+            "mujoco": mm,
+            "difference": differences(mm, project),
+            **_series_differences(run, rec),
+            "link_activation_time_s": run.activation_time_s,
+            "link_release_time_s": run.release_time_s,
+            "max_link_force_N": float(np.max(run.arrays["link_force_N"])),
+            "torque_saturated_fraction": float(np.mean(run.arrays["saturated"])),
+        }
+        if sweep:
+            per_mode[mode]["sweep_contact"] = _sweep(rec, mode, cs, gains, leg)
+    notes = [
+        "The project's values are computed from trajectory.npz with the same definitions as "
+        "MuJoCo's (jumpctl.validate.metrics).",
+        "MuJoCo: soft contact (spheres of radius r at toe and heel, elliptic friction cone), "
+        "the motors as ideal torque sources (the recorded torques, zero-order hold), rigid "
+        "links.",
+    ]
+    if rec.start_index > 0:
+        notes.append(
+            f"Replay starts at the link activation (t = {rec.t_s[rec.start_index]:.4f} s): "
+            "before it the chapter's human model holds the foot with a virtual toe torque that "
+            "trajectory.npz does not record."
+        )
+    record = {
+        "engine": {"name": "MuJoCo", "version": getattr(mujoco, "__version__", None)},
+        "model": rec.summary["model"],
+        "urdf": rec.urdf_path.name,
+        "settings": {**asdict(cs), **{f"tracking_{k}": v for k, v in asdict(gains).items()}},
+        "replay_start_s": float(rec.t_s[rec.start_index]),
+        "project": project,
+        "modes": per_mode,
+        "notes": notes,
+    }
+    return Validation(to_jsonable(record), runs, rec)
+
+
+def _sweep(rec, mode, cs, gains, leg) -> dict:
+    cases = []
+    for s in sweep_settings(cs):
+        run = replay(rec, mode, s, gains)
+        mm = mujoco_metrics(run.arrays, leg, s.sphere_radius_m)
+        cases.append(
+            {"timestep_s": s.timestep_s, "solref": list(s.solref)}
+            | {k: mm[k] for k in _SPREAD_KEYS}
+        )
+    spread = {}
+    for k in _SPREAD_KEYS:
+        vals = [c[k] for c in cases if c[k] is not None]
+        spread[k] = float(max(vals) - min(vals)) if vals else None
+    return {"cases": cases, "spread": spread}
+
+
+def _figure(v: Validation):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rec, R = v.recording, v.recording.arrays
+    k0 = rec.start_index
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    t = R["t"][k0:]
+    axes[0].plot(t, R["com_position"][k0:, 1], "k-", lw=2, label="jumpctl")
+    for j, name in enumerate(("ankle", "knee", "hip")):
+        axes[1].plot(t, np.degrees(R["q"][k0:, 3 + j]), "-", lw=2, color=f"C{j}", label=name)
+    axes[2].plot(t, R["grf"][k0:, 1], "k-", lw=2, label="Fz jumpctl")
+    axes[2].plot(t, R["grf"][k0:, 0], "-", color="0.5", lw=2, label="Fx jumpctl")
+    for mode, style in zip(v.runs, ("--", ":"), strict=False):
+        A = v.runs[mode].arrays
+        axes[0].plot(A["t"], A["com_position"][:, 1], style, color="C3", label=f"MuJoCo {mode}")
+        for j in range(3):
+            axes[1].plot(A["t"], np.degrees(A["q"][:, 3 + j]), style, color=f"C{j}")
+        axes[2].plot(A["t"], A["grf"][:, 1], style, color="C3", label=f"Fz MuJoCo {mode}")
+        axes[2].plot(A["t"], A["grf"][:, 0], style, color="C2", label=f"Fx MuJoCo {mode}")
+    axes[0].set_ylabel("COM height [m]")
+    axes[1].set_ylabel("joint angle [deg]\n(solid jumpctl, broken MuJoCo)")
+    axes[2].set_ylabel("ground force [N]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle("jumpctl (idealised contact) vs MuJoCo (soft contact) replay")
+    fig.tight_layout()
+    return fig, plt
+
+
+def write_validation(v: Validation, out_dir: str | Path | None = None) -> list[Path]:
+    """Write ``validation.json``, ``validation.png`` and ``mujoco_<mode>.npz`` atomically.
+
+    Args:
+        v: The validation.
+        out_dir: Target directory (default: the result directory).
+
+    Returns:
+        The paths written.
+    """
+    out = Path(out_dir) if out_dir is not None else v.recording.result_dir
+    fig, plt = _figure(v)  # built before anything is written
+    paths = []
+    for mode, run in v.runs.items():
+        arrays = _on_recorded_times(run, v.recording)
+        arrays["phase"] = np.where(np.interp(arrays["t"], run.arrays["t"], run.arrays["grf"][:, 1]) > 0, 1, 2)
+        paths.append(write_npz_atomic(out / f"mujoco_{mode}.npz", arrays))
+    try:
+        paths.append(atomic_write(out / FIGURE_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=110)))
+    finally:
+        plt.close(fig)
+    text = json.dumps(v.record, indent=2) + "\n"
+    paths.append(atomic_write_text(out / VALIDATION_FILE, text))
+    return paths
