@@ -35,6 +35,7 @@ def jump_metrics(
     contact_radius_m: float = 0.0,
     penetration_m: np.ndarray | None = None,
     start: int = 0,
+    reference_height_m: float | None = None,
 ) -> dict:
     """Metrics of one run sampled at ``t`` (air coordinates ``q``; COM, GRF as (x, z)).
 
@@ -50,8 +51,11 @@ def jump_metrics(
         contact_radius_m: Radius of the toe contact sphere [m] (0: a point).
         penetration_m: Ground penetration per sample [m] (None: rigid ground).
         start: First sample of the run.
+        reference_height_m: COM height the jump height is measured from [m] (default: the
+            model's standing COM height; the human's summary uses the start posture's).
     """
     g, weight = leg.gravity_mps2, leg.mass_kg * leg.gravity_mps2
+    ref = leg.standing_com_height_m if reference_height_m is None else reference_height_m
     end = takeoff if takeoff is not None else len(t) - 1
     stance = slice(start, end + 1)
     out: dict = {"took_off": takeoff is not None}
@@ -60,7 +64,7 @@ def jump_metrics(
         out["takeoff_time_s"] = float(t[takeoff])
         out["takeoff_com_height_m"] = z
         out["takeoff_com_velocity_mps"] = [float(vcom[takeoff, 0]), vz]
-        out["jump_height_m"] = z + max(vz, 0.0) ** 2 / (2 * g) - leg.standing_com_height_m
+        out["jump_height_m"] = z + max(vz, 0.0) ** 2 / (2 * g) - ref
     else:
         for k in ("takeoff_time_s", "takeoff_com_height_m", "takeoff_com_velocity_mps"):
             out[k] = None
@@ -97,7 +101,12 @@ def _heel_positions(leg: LegModel, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def project_metrics(arrays: dict[str, np.ndarray], leg: LegModel, start: int = 0) -> dict:
+def project_metrics(
+    arrays: dict[str, np.ndarray],
+    leg: LegModel,
+    start: int = 0,
+    reference_height_m: float | None = None,
+) -> dict:
     """:func:`jump_metrics` of a recorded run (take-off: its first flight sample)."""
     phase = arrays["phase"]
     flight = np.flatnonzero(phase[start:] == Contact.FLIGHT)
@@ -112,6 +121,7 @@ def project_metrics(arrays: dict[str, np.ndarray], leg: LegModel, start: int = 0
         takeoff,
         leg,
         start=start,
+        reference_height_m=reference_height_m,
     )
 
 
@@ -126,7 +136,12 @@ def mujoco_takeoff(t: np.ndarray, fz: np.ndarray) -> int | None:
     return None
 
 
-def mujoco_metrics(arrays: dict[str, np.ndarray], leg: LegModel, radius_m: float) -> dict:
+def mujoco_metrics(
+    arrays: dict[str, np.ndarray],
+    leg: LegModel,
+    radius_m: float,
+    reference_height_m: float | None = None,
+) -> dict:
     """:func:`jump_metrics` of a :class:`~jumpctl.validate.replay.MujocoRun`'s arrays."""
     return jump_metrics(
         arrays["t"],
@@ -139,6 +154,7 @@ def mujoco_metrics(arrays: dict[str, np.ndarray], leg: LegModel, radius_m: float
         leg,
         contact_radius_m=radius_m,
         penetration_m=arrays["penetration_m"],
+        reference_height_m=reference_height_m,
     )
 
 

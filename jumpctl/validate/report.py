@@ -80,6 +80,16 @@ def _series_differences(run: MujocoRun, rec: Recording) -> dict:
     }
 
 
+def reference_height_m(rec: Recording) -> float | None:
+    """The COM height the result's summary measures its jump height from [m] (None: standing)."""
+    s = rec.summary
+    if s.get("standing_com_height_m") is not None:
+        return float(s["standing_com_height_m"])
+    if s.get("start_com_height_m") is not None:  # the human: above the start posture
+        return float(s["start_com_height_m"])
+    return None
+
+
 def sweep_settings(base: ContactSettings) -> list[ContactSettings]:
     """Contact settings of ``--sweep-contact``: softness ×½, ×2 and time step ×2, ×½."""
     tc, ratio = base.solref
@@ -119,13 +129,14 @@ def validate(
     cs = settings or ContactSettings()
     gains = gains or TrackingGains()
     leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
-    project = project_metrics(rec.arrays, leg, rec.start_index)
+    ref = reference_height_m(rec)
+    project = project_metrics(rec.arrays, leg, rec.start_index, ref)
     runs: dict[str, MujocoRun] = {}
     per_mode: dict[str, dict] = {}
     for mode in modes:
         run = replay(rec, mode, cs, gains)
         runs[mode] = run
-        mm = mujoco_metrics(run.arrays, leg, cs.sphere_radius_m)
+        mm = mujoco_metrics(run.arrays, leg, cs.sphere_radius_m, ref)
         per_mode[mode] = {
             "mujoco": mm,
             "difference": differences(mm, project),
@@ -167,7 +178,7 @@ def _sweep(rec, mode, cs, gains, leg) -> dict:
     cases = []
     for s in sweep_settings(cs):
         run = replay(rec, mode, s, gains)
-        mm = mujoco_metrics(run.arrays, leg, s.sphere_radius_m)
+        mm = mujoco_metrics(run.arrays, leg, s.sphere_radius_m, reference_height_m(rec))
         cases.append(
             {"timestep_s": s.timestep_s, "solref": list(s.solref)}
             | {k: mm[k] for k in _SPREAD_KEYS}
