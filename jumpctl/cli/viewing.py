@@ -32,6 +32,12 @@ def add_parsers(sub) -> None:
         help="write a self-contained offline HTML animation and exit",
     )
     v.add_argument(
+        "--validation",
+        choices=("open", "tracked"),
+        help="also show the MuJoCo replay of this mode (jumpctl validate's mujoco_<mode>.npz) "
+        "as a translucent robot",
+    )
+    v.add_argument(
         "--serve-seconds",
         type=finite,
         metavar="S",
@@ -64,7 +70,22 @@ def _view(a: argparse.Namespace) -> int:
         raise ParameterError("--fps", a.fps, "must be > 0")
     from jumpctl.viewer.meshcat_viewer import MODEL_URDFS
 
+    ghost = None
+    if a.validation is not None:
+        import numpy as np
+
+        from jumpctl.exceptions import ResultFileError
+
+        f = Path(a.result) / f"mujoco_{a.validation}.npz"
+        if not f.is_file():
+            raise ResultFileError(
+                f"--validation: run 'jumpctl validate --mode {a.validation}'", str(f)
+            )
+        with np.load(f, allow_pickle=False) as z:
+            ghost = {k: z[k] for k in ("t", "q")}
     with JumpViewer(MODEL_URDFS[summary["model"]](a.result), port=a.port) as viewer:
+        if ghost is not None:
+            viewer.add_ghost(ghost)
         if a.html is not None:
             path = viewer.export_html(
                 arrays, a.html, speed=a.speed, fps=min(a.fps, 30.0), loop=a.loop

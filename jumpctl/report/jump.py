@@ -10,10 +10,12 @@ numbers. Every file is written through a temporary file and a rename.
 from __future__ import annotations
 
 import io
+import json
 from pathlib import Path
 
 import numpy as np
 
+from jumpctl.exceptions import ResultFileError
 from jumpctl.io.atomic import atomic_write_bytes
 from jumpctl.io.results import REQUIRED_SUMMARY_KEYS, load_result
 from jumpctl.report.page import write_pages
@@ -206,6 +208,26 @@ KEYS = REQUIRED_SUMMARY_KEYS + (
 )
 
 
+def _validation_table(d: Path) -> tuple[list[str], list[list[str]]] | None:
+    """The second engine's comparison (``jumpctl validate``'s ``validation.json``), if any."""
+    f = d / "validation.json"
+    if not f.is_file():
+        return None
+    try:
+        v = json.loads(f.read_text())
+        keys = ("jump_height_m", "takeoff_time_s", "toe_slip_m", "max_friction_ratio_push_off")
+        head = ["quantity", "jumpctl"] + [f"MuJoCo {m}" for m in v["modes"]]
+        body = [
+            [k, _fmt(v["project"][k])] + [_fmt(r["mujoco"][k]) for r in v["modes"].values()]
+            for k in keys
+        ]
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
+        raise ResultFileError(f"unreadable validation ({exc!r})", str(f)) from exc
+    return head, body
+
+
 def _write_page(d: Path, s: dict) -> list[Path]:
     rows = [(k, _fmt(s[k])) for k in KEYS if k in s]
-    return write_pages(d, "Jump report", rows, FIGURES)
+    table = _validation_table(d)
+    figures = FIGURES + (("validation",) if (d / "validation.png").is_file() else ())
+    return write_pages(d, "Jump report", rows, figures, table)

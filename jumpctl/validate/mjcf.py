@@ -275,13 +275,13 @@ def build_mjcf(
                 ET.SubElement(body, "joint", **attrs)
         inertial = links[name]
         if inertial is not None and inertial.mass_kg > 0:
-            I = inertial.inertia_kg_m2
+            inertia = inertial.inertia_kg_m2
             ET.SubElement(
                 body,
                 "inertial",
                 pos=_fmt(inertial.com_m),
                 mass=_fmt([inertial.mass_kg]),
-                fullinertia=_fmt((I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])),
+                fullinertia=_fmt(inertia[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]),
             )
         for cj in by_parent.get(name, []):
             massless = links[cj.child] is None or links[cj.child].mass_kg <= 0

@@ -273,4 +273,3 @@ def replay(
             mujoco.mj_step(m, d)
     arrays = {k: np.asarray(v) for k, v in rows.items()}
     return MujocoRun(mode, cs, arrays, activation, release)
-

@@ -239,10 +239,14 @@ def write_validation(v: Validation, out_dir: str | Path | None = None) -> list[P
     paths = []
     for mode, run in v.runs.items():
         arrays = _on_recorded_times(run, v.recording)
-        arrays["phase"] = np.where(np.interp(arrays["t"], run.arrays["t"], run.arrays["grf"][:, 1]) > 0, 1, 2)
+        arrays["phase"] = np.where(
+            np.interp(arrays["t"], run.arrays["t"], run.arrays["grf"][:, 1]) > 0, 1, 2
+        )
         paths.append(write_npz_atomic(out / f"mujoco_{mode}.npz", arrays))
     try:
-        paths.append(atomic_write(out / FIGURE_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=110)))
+        paths.append(
+            atomic_write(out / FIGURE_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+        )
     finally:
         plt.close(fig)
     text = json.dumps(v.record, indent=2) + "\n"

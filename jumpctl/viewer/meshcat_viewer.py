@@ -161,7 +161,24 @@ class JumpViewer:
         self.viz = MeshcatVisualizer(self.model, self.visual_model, self.visual_model)
         self.viz.initViewer(viewer=self.vis)
         self.viz.loadViewerModel(rootNodeName=f"{ROOT}/robot")
+        self.ghost: dict | None = None
         self._build_scene()
+
+    def add_ghost(self, arrays: dict, rgba: tuple = (0.25, 0.55, 1.0, 0.35)) -> None:
+        """Draw a second, translucent robot that follows ``arrays`` (``t``, ``q``).
+
+        Used for ``jumpctl validate``'s MuJoCo replay (``mujoco_<mode>.npz``), played on the
+        same clock as the main trajectory.
+        """
+        self.ghost = {"t": np.asarray(arrays["t"], float), "q": np.asarray(arrays["q"], float)}
+        self.ghost_viz = MeshcatVisualizer(self.model, self.visual_model, self.visual_model)
+        self.ghost_viz.initViewer(viewer=self.vis)
+        self.ghost_viz.loadViewerModel(rootNodeName=f"{ROOT}/ghost", visual_color=list(rgba))
+
+    def _ghost_q(self, time_s: float) -> np.ndarray:
+        t = self.ghost["t"]
+        i = int(np.clip(np.searchsorted(t, time_s, side="right") - 1, 0, len(t) - 1))
+        return self.ghost["q"][i]
 
     @classmethod
     def from_result(
@@ -269,6 +286,8 @@ class JumpViewer:
         """Show sample ``i`` of a trajectory."""
         q = np.asarray(arrays["q"][i], float)
         self.viz.display(q)
+        if self.ghost is not None:
+            self.ghost_viz.display(self._ghost_q(float(arrays["t"][i])))
         pin.framesForwardKinematics(self.model, self.data, q)
         t_max = float(np.max(arrays["link_force_N"])) if len(arrays["link_force_N"]) else 0.0
         for path, (T, scale) in self._overlays(arrays, i, t_max).items():
@@ -307,6 +326,12 @@ class JumpViewer:
                 for path, (T, scale) in self._overlays(arrays, i, t_max).items():
                     f[path].set_transform(T)
                     f[path].set_property("scale", "vector3", scale)
+                if self.ghost is not None:
+                    pin.forwardKinematics(self.model, self.data, self._ghost_q(times[frame]))
+                    pin.updateGeometryPlacements(self.model, self.data, vm, vd)
+                    for g in vm.geometryObjects:
+                        name = self.ghost_viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
+                        f[name].set_transform(vd.oMg[vm.getGeometryId(g.name)].homogeneous)
         return anim
 
     def play(self, arrays: dict, speed: float = 1.0, loop: bool = False, fps: float = 60.0) -> None:
