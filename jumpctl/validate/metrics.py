@@ -72,6 +72,7 @@ def jump_metrics(
     contact_x = q[stance, 0] - contact_radius_m * q[stance, 2]
     out["toe_slip_m"] = float(np.max(np.abs(contact_x - contact_x[0])))
     out["toe_slip_at_takeoff_m"] = float(contact_x[-1] - contact_x[0])
+    out["toe_travel_m"] = float(np.max(np.abs(q[stance, 0] - q[start, 0])))  # rolling included
     heel_z = heel_xz[stance, 1]
     out["max_heel_lift_before_takeoff_m"] = float(max(np.max(heel_z) - heel_z[0], 0.0))
     fx, fz = grf[stance, 0], grf[stance, 1]

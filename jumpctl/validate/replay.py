@@ -67,7 +67,10 @@ class MujocoRun:
         arrays: ``t`` [s], ``q``/``v`` (air coordinates), ``tau`` [N·m] (ankle, knee, hip),
             ``com_position``/``com_velocity`` (x, z), ``grf`` (Fx, Fz) [N] on the foot,
             ``toe_force_N``/``heel_force_N`` (normal), ``penetration_m``, ``heel_position``
-            (x, z), ``link_force_N``, ``saturated`` (bool, ankle, knee, hip).
+            (x, z), ``link_force_N``, ``saturated`` (bool, ankle, knee, hip),
+            ``torque_excess_Nm``: how far each applied torque lies outside the torque–speed
+            line at MuJoCo's joint speed (0 without recorded actuators, and in ``tracked``
+            mode, which clips to it).
         activation_time_s: When the link engaged [s] (None: no link).
         release_time_s: When it was released [s].
     """
@@ -217,6 +220,7 @@ def replay(
             "heel_position",
             "link_force_N",
             "saturated",
+            "torque_excess_Nm",
         )
     }
     activation = release = None
@@ -266,6 +270,11 @@ def replay(
             rows["heel_position"].append(np.asarray(d.site_xpos[heel_site])[[0, 2]].copy())
             rows["link_force_N"].append(forces.tension_N)
             rows["saturated"].append(sat.copy())
+            excess = np.zeros(3)
+            if rec.actuators is not None:
+                lo, hi = rec.actuators.torque_limits(np.asarray(d.qvel[3:]))
+                excess = np.maximum(np.maximum(tau - hi, lo - tau), 0.0)
+            rows["torque_excess_Nm"].append(excess)
             if step == n_steps:
                 break
             d.qfrc_applied[:] = 0.0

@@ -145,6 +145,14 @@ def validate(
             "link_release_time_s": run.release_time_s,
             "max_link_force_N": float(np.max(run.arrays["link_force_N"])),
             "torque_saturated_fraction": float(np.mean(run.arrays["saturated"])),
+            "max_torque_above_speed_line_Nm": {
+                n: float(x)
+                for n, x in zip(
+                    ("ankle", "knee", "hip"),
+                    run.arrays["torque_excess_Nm"].max(axis=0),
+                    strict=True,
+                )
+            },
         }
         if sweep:
             per_mode[mode]["sweep_contact"] = _sweep(rec, mode, cs, gains, leg)
