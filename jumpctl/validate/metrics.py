@@ -24,11 +24,7 @@ FLIGHT_CONFIRM_S = 0.005
 
 
 def jump_metrics(
-    t: np.ndarray,
-    q: np.ndarray,
-    com: np.ndarray,
-    vcom: np.ndarray,
-    grf: np.ndarray,
+    arrays: dict[str, np.ndarray],
     heel_xz: np.ndarray,
     takeoff: int | None,
     leg: LegModel,
@@ -37,14 +33,11 @@ def jump_metrics(
     start: int = 0,
     reference_height_m: float | None = None,
 ) -> dict:
-    """Metrics of one run sampled at ``t`` (air coordinates ``q``; COM, GRF as (x, z)).
+    """Metrics of one run.
 
     Args:
-        t: Sample times [s].
-        q: Air coordinates per sample.
-        com: COM position (x, z) [m].
-        vcom: COM velocity (x, z) [m/s].
-        grf: Ground force on the foot (Fx, Fz) [N].
+        arrays: ``t`` [s], ``q`` (air coordinates), ``com_position``/``com_velocity`` (x, z)
+            [m, m/s] and ``grf`` (Fx, Fz on the foot) [N] per sample.
         heel_xz: Heel position (x, z) [m].
         takeoff: Index of the take-off sample (None: no take-off).
         leg: The model (standing COM height, mass, gravity, joint limits).
@@ -54,6 +47,8 @@ def jump_metrics(
         reference_height_m: COM height the jump height is measured from [m] (default: the
             model's standing COM height; the human's summary uses the start posture's).
     """
+    t, q, grf = arrays["t"], arrays["q"], arrays["grf"]
+    com, vcom = arrays["com_position"], arrays["com_velocity"]
     g, weight = leg.gravity_mps2, leg.mass_kg * leg.gravity_mps2
     ref = leg.standing_com_height_m if reference_height_m is None else reference_height_m
     end = takeoff if takeoff is not None else len(t) - 1
@@ -106,24 +101,21 @@ def project_metrics(
     arrays: dict[str, np.ndarray],
     leg: LegModel,
     start: int = 0,
-    reference_height_m: float | None = None,
+    ref_m: float | None = None,
 ) -> dict:
-    """:func:`jump_metrics` of a recorded run (take-off: its first flight sample)."""
+    """:func:`jump_metrics` of a recorded run (take-off: its first flight sample).
+
+    Args:
+        arrays: The arrays of ``trajectory.npz``.
+        leg: The model it ran on.
+        start: First sample compared.
+        ref_m: COM height the jump height is measured from [m] (None: standing).
+    """
     phase = arrays["phase"]
     flight = np.flatnonzero(phase[start:] == Contact.FLIGHT)
     takeoff = int(flight[0]) + start if flight.size else None
-    return jump_metrics(
-        arrays["t"],
-        arrays["q"],
-        arrays["com_position"],
-        arrays["com_velocity"],
-        arrays["grf"],
-        _heel_positions(leg, arrays["q"]),
-        takeoff,
-        leg,
-        start=start,
-        reference_height_m=reference_height_m,
-    )
+    heel = _heel_positions(leg, arrays["q"])
+    return jump_metrics(arrays, heel, takeoff, leg, start=start, reference_height_m=ref_m)
 
 
 def mujoco_takeoff(t: np.ndarray, fz: np.ndarray) -> int | None:
@@ -141,22 +133,19 @@ def mujoco_metrics(
     arrays: dict[str, np.ndarray],
     leg: LegModel,
     radius_m: float,
-    reference_height_m: float | None = None,
+    ref_m: float | None = None,
 ) -> dict:
-    """:func:`jump_metrics` of a :class:`~jumpctl.validate.replay.MujocoRun`'s arrays."""
-    return jump_metrics(
-        arrays["t"],
-        arrays["q"],
-        arrays["com_position"],
-        arrays["com_velocity"],
-        arrays["grf"],
-        arrays["heel_position"],
-        mujoco_takeoff(arrays["t"], arrays["grf"][:, 1]),
-        leg,
-        contact_radius_m=radius_m,
-        penetration_m=arrays["penetration_m"],
-        reference_height_m=reference_height_m,
-    )
+    """:func:`jump_metrics` of a :class:`~jumpctl.validate.replay.MujocoRun`'s arrays.
+
+    Args:
+        arrays: The run's arrays.
+        leg: The model.
+        radius_m: Radius of the toe contact sphere [m].
+        ref_m: COM height the jump height is measured from [m] (None: standing).
+    """
+    takeoff = mujoco_takeoff(arrays["t"], arrays["grf"][:, 1])
+    pen = arrays["penetration_m"]
+    return jump_metrics(arrays, arrays["heel_position"], takeoff, leg, radius_m, pen, 0, ref_m)
 
 
 def differences(mujoco: dict, project: dict) -> dict:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from jumpctl.exceptions import ResultFileError
-from jumpctl.model.actuators import ActuatorSet, default_actuators
+from jumpctl.model.actuators import Actuator, ActuatorSet, torque_limited
 from jumpctl.validate.recording import actuators_from_summary, load_recording
 
 
@@ -21,25 +21,16 @@ def test_actuators_round_trip_through_the_summary(jump_result_dir):
     assert acts.armature() == pytest.approx(ref.armature())
 
 
-def test_a_weaker_ankle_and_a_passive_one_are_kept():
-    for acts in (
-        default_actuators(ankle_torque_limit_Nm=5.0),
-        default_actuators(ankle_motor=False),
-    ):
-        entry = {
-            n: None
-            if a is None
-            else {
-                "motor": a.motor.name,
-                "gear_ratio": a.gear_ratio,
-                "gear_efficiency": a.gear_efficiency,
-                "supply_voltage_V": a.voltage_V,
-                "current_limit_A": a.current_limit_A,
-            }
-            for n, a in acts.joints.items()
-        }
-        back = actuators_from_summary({"actuators": entry}, "s.json")
-        np.testing.assert_allclose(back.torque_limits(np.zeros(3)), acts.torque_limits(np.zeros(3)))
+def test_a_weaker_ankle_and_a_passive_hip_are_kept(jump_result_dir):
+    weak = torque_limited(Actuator(), 5.0)
+    summary = json.loads((jump_result_dir / "summary.json").read_text())
+    summary["actuators"]["ankle"]["current_limit_A"] = weak.current_limit_A
+    summary["actuators"]["hip"] = None
+    back = actuators_from_summary(summary, "summary.json")
+    ref = ActuatorSet({"ankle": weak, "knee": Actuator(), "hip": None})
+    w = np.array([10.0, -20.0, 0.0])
+    np.testing.assert_allclose(back.torque_limits(w), ref.torque_limits(w), atol=1e-12)
+    assert back.actuated_mask.tolist() == [True, True, False]
 
 
 def test_robot_and_human_recordings(jump_result_dir, human_result_dir):
