@@ -232,6 +232,7 @@ def replay(
             t = t0 + step * cs.timestep_s
             if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
                 raise SimulationError("the MuJoCo state is not finite", t)
+            mujoco.mj_forward(m, d)  # kinematics, tendon and contacts of the current state
             k = int(np.searchsorted(t_rec, t + 1e-9, side="right")) - 1
             if k != tick:  # a new sample: zero-order hold of its torque
                 tick = k
@@ -249,10 +250,11 @@ def replay(
             ):
                 forces.rest_length_m = float(d.ten_length[forces.tendon])
                 activation = t
+                mujoco.mj_forward(m, d)  # the logged tension with the link engaged
             if activation is not None and release is None and d.ncon == 0 and t > activation:
                 forces.rest_length_m = None
                 release = t
-            mujoco.mj_forward(m, d)  # derived quantities of the current state
+                mujoco.mj_forward(m, d)
             grf, fn_toe, fn_heel, pen = _contact_state(mujoco, m, d, ground, toe, heel, buf)
             com = np.asarray(d.subtree_com[1])
             mujoco.mj_subtreeVel(m, d)

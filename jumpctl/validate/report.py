@@ -131,6 +131,7 @@ def validate(
     leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
     ref = reference_height_m(rec)
     project = project_metrics(rec.arrays, leg, rec.start_index, ref)
+    project["max_link_force_N"] = float(np.max(rec.arrays["link_force_N"][rec.start_index :]))
     runs: dict[str, MujocoRun] = {}
     per_mode: dict[str, dict] = {}
     for mode in modes:

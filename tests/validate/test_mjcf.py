@@ -55,7 +55,7 @@ def test_link_tendon_is_the_project_link_geometry(leg, rng):
         mujoco.mj_forward(m, d)
         ls = link_state(pm, pd, fr.insertion_b, fr.insertion_c, q, v, LinkParams(), None)
         assert d.ten_length[0] == pytest.approx(ls.length_m, abs=1e-12)
-        assert d.ten_velocity[0] == pytest.approx(ls.rate_m_per_s, abs=1e-10)
+        assert d.ten_velocity[0] == pytest.approx(ls.rate_m_per_s, abs=1e-12)
 
 
 def test_contact_spheres_touch_the_ground_at_the_project_ground_height(leg):
