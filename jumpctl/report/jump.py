@@ -216,7 +216,13 @@ def _validation_table(d: Path) -> tuple[list[str], list[list[str]]] | None:
     try:
         v = json.loads(f.read_text())
         keys = ("jump_height_m", "takeoff_time_s", "toe_slip_m", "max_friction_ratio_push_off")
-        head = ["quantity", "jumpctl"] + [f"MuJoCo {m}" for m in v["modes"]]
+        from jumpctl.validate.report import trajectory_digest
+
+        digest = trajectory_digest(d)
+        stale = (
+            " (stale: trajectory.npz changed since)" if v.get("trajectory_sha256") != digest else ""
+        )
+        head = ["quantity", "jumpctl"] + [f"MuJoCo {m}{stale}" for m in v["modes"]]
         body = [
             [k, _fmt(v["project"][k])] + [_fmt(r["mujoco"][k]) for r in v["modes"].values()]
             for k in keys

@@ -8,6 +8,7 @@ touching them: ``validation.json``, ``validation.png`` and one ``mujoco_<mode>.n
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -23,7 +24,14 @@ from jumpctl.validate.mjcf import ContactSettings
 from jumpctl.validate.recording import Recording
 from jumpctl.validate.replay import MujocoRun, TrackingGains, replay
 
-__all__ = ["Validation", "validate", "sweep_settings", "write_validation", "VALIDATION_FILE"]
+__all__ = [
+    "Validation",
+    "validate",
+    "sweep_settings",
+    "trajectory_digest",
+    "write_validation",
+    "VALIDATION_FILE",
+]
 
 VALIDATION_FILE = "validation.json"
 FIGURE_FILE = "validation.png"
@@ -78,6 +86,11 @@ def _series_differences(run: MujocoRun, rec: Recording) -> dict:
         ),
         "compared_until_s": float(s["t"][-1]),
     }
+
+
+def trajectory_digest(result_dir: str | Path) -> str:
+    """SHA-256 of a result's ``trajectory.npz`` (a validation names the run it replayed)."""
+    return hashlib.sha256((Path(result_dir) / "trajectory.npz").read_bytes()).hexdigest()
 
 
 def reference_height_m(rec: Recording) -> float | None:
@@ -176,6 +189,7 @@ def validate(
         "urdf": rec.urdf_path.name,
         "settings": {**asdict(cs), **{f"tracking_{k}": v for k, v in asdict(gains).items()}},
         "replay_start_s": float(rec.t_s[rec.start_index]),
+        "trajectory_sha256": trajectory_digest(rec.result_dir),
         "project": project,
         "modes": per_mode,
         "notes": notes,
@@ -246,13 +260,10 @@ def write_validation(v: Validation, out_dir: str | Path | None = None) -> list[P
     out = Path(out_dir) if out_dir is not None else v.recording.result_dir
     fig, plt = _figure(v)  # built before anything is written
     paths = []
-    for mode, run in v.runs.items():
-        arrays = _on_recorded_times(run, v.recording)
-        arrays["phase"] = np.where(
-            np.interp(arrays["t"], run.arrays["t"], run.arrays["grf"][:, 1]) > 0, 1, 2
-        )
-        paths.append(write_npz_atomic(out / f"mujoco_{mode}.npz", arrays))
     try:
+        for mode, run in v.runs.items():
+            arrays = _on_recorded_times(run, v.recording)
+            paths.append(write_npz_atomic(out / f"mujoco_{mode}.npz", arrays))
         paths.append(
             atomic_write(out / FIGURE_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
         )

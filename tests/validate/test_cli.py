@@ -109,4 +109,10 @@ def test_report_includes_the_validation(result):
     assert main(["validate", str(result), "--mode", "tracked"]) == 0
     assert main(["report", str(result)]) == 0
     md = (result / "report.md").read_text()
-    assert "MuJoCo tracked" in md and "validation.png" in md
+    assert "MuJoCo tracked" in md and "validation.png" in md and "stale" not in md
+    with np.load(result / "trajectory.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["tau"] = arrays["tau"] * 1.01
+    np.savez(result / "trajectory.npz", **arrays)
+    assert main(["report", str(result)]) == 0
+    assert "stale" in (result / "report.md").read_text()
