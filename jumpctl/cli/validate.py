@@ -63,10 +63,10 @@ def add_parsers(sub) -> None:
 
 def run(a: argparse.Namespace) -> int:
     """Run ``validate``."""
+    from jumpctl.io.resultdir import claim, result_kind
     from jumpctl.validate.engine import import_mujoco
-    from jumpctl.validate.mjcf import ContactSettings
     from jumpctl.validate.recording import load_recording
-    from jumpctl.validate.report import validate, write_validation
+    from jumpctl.validate.report import write_validation
 
     positive("--timestep", a.timestep)
     if a.timestep > 0.01:
@@ -81,16 +81,25 @@ def run(a: argparse.Namespace) -> int:
             "--solref TIMECONST", tc, f"must be >= 2 time steps ({2 * a.timestep:g} s)"
         )
     import_mujoco()
-    rec = load_recording(a.result)
+    load_recording(a.result)  # names a missing or malformed file before anything runs
+    with claim(a.result, result_kind(a.result) or "simulate", flag="DIR"):
+        rec = load_recording(a.result)  # again, under the directory's lock
+        v = _validate(a, rec, tc, ratio)
+        write_validation(v)
+    print(_one_line(v.record) + f" -> {Path(a.result) / 'validation.json'}")
+    return 0
+
+
+def _validate(a: argparse.Namespace, rec, tc: float, ratio: float):
+    from jumpctl.validate.mjcf import ContactSettings
+    from jumpctl.validate.report import validate
+
     mu = a.friction
     if mu is None:
         mu = rec.summary.get("friction_coefficient") or 0.8
     cs = ContactSettings(friction_coefficient=float(mu), timestep_s=a.timestep, solref=(tc, ratio))
     modes = ("open", "tracked") if a.mode == "both" else (a.mode,)
-    v = validate(rec, modes, cs, sweep=a.sweep_contact)
-    write_validation(v)
-    print(_one_line(v.record) + f" -> {Path(a.result) / 'validation.json'}")
-    return 0
+    return validate(rec, modes, cs, sweep=a.sweep_contact)
 
 
 def _fmt(x, unit: str, scale: float = 1.0, digits: int = 4) -> str:

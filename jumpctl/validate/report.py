@@ -20,7 +20,7 @@ from jumpctl.io.results import to_jsonable, write_npz_atomic
 from jumpctl.model.leg import LegModel
 from jumpctl.validate.engine import import_mujoco
 from jumpctl.validate.metrics import differences, mujoco_metrics, project_metrics
-from jumpctl.validate.mjcf import ContactSettings
+from jumpctl.validate.mjcf import ContactSettings, load_mjcf
 from jumpctl.validate.recording import Recording
 from jumpctl.validate.replay import MujocoRun, TrackingGains, replay
 
@@ -141,6 +141,8 @@ def validate(
     mujoco = import_mujoco()
     cs = settings or ContactSettings()
     gains = gains or TrackingGains()
+    g = float(rec.summary["gravity_mps2"])
+    load_mjcf(rec.urdf_path, rec.armature_kg_m2, cs, g)  # fails first if MuJoCo cannot take it
     leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
     ref = reference_height_m(rec)
     project = project_metrics(rec.arrays, leg, rec.start_index, ref)

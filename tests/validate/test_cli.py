@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from jumpctl.cli.main import main
+from jumpctl.cli import main
 
 
 def _snapshot(d):
@@ -90,6 +90,15 @@ def test_mujoco_not_installed(result, capsys, monkeypatch):
 def test_bad_flag_values(result, capsys, flags, needle):
     before = _snapshot(result)
     _fails(["validate", str(result), *flags], capsys, needle)
+    assert _snapshot(result) == before
+
+
+def test_a_result_another_run_is_writing(result, capsys):
+    from jumpctl.io.resultdir import claim
+
+    before = _snapshot(result)
+    with claim(result, "simulate"):
+        _fails(["validate", str(result), "--mode", "open"], capsys, "another jumpctl run")
     assert _snapshot(result) == before
 
 

@@ -102,7 +102,7 @@ def test_controller_jump_open_loop_matches_the_project(tmp_path):
     reason="the optimum needs more friction than mu between nodes until issue 11 lands",
 )
 def test_default_optimum_open_loop_jumps_like_the_project_replay(tmp_path):
-    from jumpctl.cli.main import main
+    from jumpctl.cli import main
     from jumpctl.model.leg import LegModel
 
     assert main(["solve", "--out", str(tmp_path), "--workers", "1"]) == 0
