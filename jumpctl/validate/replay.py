@@ -67,7 +67,7 @@ class MujocoRun:
         arrays: ``t`` [s], ``q``/``v`` (air coordinates), ``tau`` [N·m] (ankle, knee, hip),
             ``com_position``/``com_velocity`` (x, z), ``grf`` (Fx, Fz) [N] on the foot,
             ``toe_force_N``/``heel_force_N`` (normal), ``penetration_m``, ``heel_position``
-            (x, z), ``link_force_N``, ``saturated`` (bool, ankle, knee, hip),
+            (x, z), ``link_force_N``, ``link_length_m``, ``saturated`` (bool, ankle, knee, hip),
             ``torque_excess_Nm``: how far each applied torque lies outside the torque–speed
             line at MuJoCo's joint speed (0 without recorded actuators, and in ``tracked``
             mode, which clips to it).
@@ -219,6 +219,7 @@ def replay(
             "penetration_m",
             "heel_position",
             "link_force_N",
+            "link_length_m",
             "saturated",
             "torque_excess_Nm",
         )
@@ -271,6 +272,7 @@ def replay(
             rows["penetration_m"].append(pen)
             rows["heel_position"].append(np.asarray(d.site_xpos[heel_site])[[0, 2]].copy())
             rows["link_force_N"].append(forces.tension_N)
+            rows["link_length_m"].append(float(d.ten_length[forces.tendon]))
             rows["saturated"].append(sat.copy())
             excess = np.zeros(3)
             if rec.actuators is not None:

@@ -17,7 +17,7 @@ import numpy as np
 
 from jumpctl.io.atomic import atomic_write, atomic_write_text
 from jumpctl.io.results import to_jsonable, write_npz_atomic
-from jumpctl.model.leg import LegModel
+from jumpctl.model.leg import Contact, LegModel
 from jumpctl.validate.engine import import_mujoco
 from jumpctl.validate.metrics import differences, mujoco_metrics, project_metrics
 from jumpctl.validate.mjcf import ContactSettings, load_mjcf
@@ -73,17 +73,20 @@ def _on_recorded_times(run: MujocoRun, rec: Recording) -> dict[str, np.ndarray]:
 
 
 def _series_differences(run: MujocoRun, rec: Recording) -> dict:
+    """Largest differences over time: the whole replay, and the push-off (to jumpctl's take-off)."""
     s = _on_recorded_times(run, rec)
     n = len(s["t"])
     k0 = rec.start_index
     R = rec.arrays
+    dz = np.abs(s["com_position"][:, 1] - R["com_position"][k0 : k0 + n, 1])
+    dq = np.abs(s["q"][:, 3:] - R["q"][k0 : k0 + n, 3:]).max(axis=1)
+    flight = np.flatnonzero(R["phase"][k0 : k0 + n] == Contact.FLIGHT)
+    push = slice(0, int(flight[0]) + 1 if flight.size else n)
     return {
-        "max_abs_com_height_difference_m": float(
-            np.max(np.abs(s["com_position"][:, 1] - R["com_position"][k0 : k0 + n, 1]))
-        ),
-        "max_abs_joint_angle_difference_rad": float(
-            np.max(np.abs(s["q"][:, 3:] - R["q"][k0 : k0 + n, 3:]))
-        ),
+        "max_abs_com_height_difference_m": float(dz.max()),
+        "max_abs_joint_angle_difference_rad": float(dq.max()),
+        "max_abs_com_height_difference_push_off_m": float(dz[push].max()),
+        "max_abs_joint_angle_difference_push_off_rad": float(dq[push].max()),
         "compared_until_s": float(s["t"][-1]),
     }
 
