@@ -17,6 +17,7 @@ LAYERS = {
     "ocp": 4,
     "study": 4,
     "report": 5,
+    "validate": 5,  # reads result files and replays them in MuJoCo (jumpctl validate)
     "viewer": 5,
     "cli": 6,
     "__main__": 6,
