@@ -18,6 +18,7 @@ __all__ = [
     "ResultFileError",
     "DataError",
     "OutputError",
+    "MissingExtraError",
     "ViewerError",
     "OcpError",
 ]
@@ -117,4 +118,21 @@ class OcpError(JumpctlError):
         super().__init__(
             f"IPOPT did not find an optimum from any start (best: {solution.status} after "
             f"{solution.iterations} iterations); the last iterate is not optimal"
+        )
+
+
+class MissingExtraError(JumpctlError):
+    """An optional dependency is not installed; names the extra that provides it.
+
+    Attributes:
+        package: The missing import.
+        extra: The ``jumpctl`` extra that installs it.
+    """
+
+    def __init__(self, package: str, extra: str) -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{package} is not installed; install the optional extra with "
+            f"pip install 'jumpctl[{extra}]'"
         )

@@ -5,28 +5,11 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-from jumpctl.exceptions import JumpctlError
+from jumpctl.exceptions import MissingExtraError
 
 __all__ = ["MissingExtraError", "import_mujoco"]
 
 EXTRA_HINT = "pip install 'jumpctl[mujoco]'"
-
-
-class MissingExtraError(JumpctlError):
-    """An optional dependency is not installed; names the extra that provides it.
-
-    Attributes:
-        package: The missing import.
-        extra: The ``jumpctl`` extra that installs it.
-    """
-
-    def __init__(self, package: str, extra: str) -> None:
-        self.package = package
-        self.extra = extra
-        super().__init__(
-            f"{package} is not installed; install the optional extra with "
-            f"pip install 'jumpctl[{extra}]'"
-        )
 
 
 def import_mujoco() -> ModuleType:
