@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from jumpctl.cli.common import (
     executor_from_flag,
     fill_subject_defaults,
     finite,
+    flags_named,
     nonnegative_int,
     positive,
     positive_int,
@@ -57,21 +59,78 @@ def add_parsers(sub) -> None:
 
     y = sub.add_parser(
         "synth-session",
-        help="render plate, ankle, EMG and free-vibration files of a virtual subject",
+        help="render plate, ankle, EMG and free-vibration files of a synthetic subject",
+        description="Render a session's recordings and truth.json. --kind analytic (default): "
+        "an analytic countermovement jump, independent of the project's model; --kind model: "
+        "a virtual subject simulated by the project's own model (a circular check).",
+    )
+    y.add_argument(
+        "--kind",
+        choices=["analytic", "model"],
+        default="analytic",
+        help="analytic force profile (default) or the project's own model",
     )
     add_subject_flags(y)
     add_human_link_flags(y)
     y.set_defaults(k_at=8.0e5)
-    y.add_argument("--activation-time", type=finite, default=0.675, help="activation instant [s]")
+    y.add_argument(
+        "--activation-time",
+        type=finite,
+        metavar="S",
+        help="activation instant from the movement onset [s] (--kind model; default 0.675)",
+    )
+    y.add_argument(
+        "--flight-height",
+        type=finite,
+        metavar="M",
+        help="rise of the COG after take-off [m] (--kind analytic; default 0.30)",
+    )
+    y.add_argument(
+        "--emg-rise",
+        type=finite,
+        metavar="S",
+        help="rise time of the EMG burst [s], 0 for a sharp onset (--kind analytic; default 0.04)",
+    )
+    y.add_argument(
+        "--plate-offset",
+        type=finite,
+        metavar="N",
+        help="constant force-plate offset [N] (--kind analytic; default 0)",
+    )
+    y.add_argument(
+        "--plate-drift",
+        type=finite,
+        metavar="N_PER_S",
+        help="linear force-plate drift [N/s] (--kind analytic; default 0)",
+    )
     y.add_argument(
         "--seed", type=nonnegative_int, default=0, help="noise seed (default %(default)s)"
     )
     add_out_flag(y, None, "recordings")
 
-    a = sub.add_parser("analyze", help="process one subject's recordings (§2.2) and optimise")
-    a.add_argument("--plate", type=Path, required=True, help="force plate CSV (time_s, force_z_N)")
-    a.add_argument("--ankle", type=Path, required=True, help="ankle marker CSV (time_s, ankle_z_m)")
-    a.add_argument("--emg", type=Path, required=True, help="EMG CSV (time_s, emg_V)")
+    a = sub.add_parser(
+        "analyze",
+        help="process one subject's recordings (§2.2) and optimise",
+        description="The plate alone gives body mass, jump height (take-off impulse and flight "
+        "time), the COG trajectory and the movement phases; --ankle adds y_TA and the sweep, "
+        "--emg the activation and the subject-specific simulation, --vibration the measured "
+        "muscle-tendon stiffness.",
+    )
+    a.add_argument(
+        "--plate",
+        type=Path,
+        required=True,
+        help="force plate CSV: time_s + force_z_N (or several force_z*_N, summed), or one "
+        "plain column of force with --rate",
+    )
+    a.add_argument(
+        "--rate",
+        type=finite,
+        metavar="HZ",
+        help="sampling rate of a plate file without a time column [Hz]",
+    )
+    a.add_argument("--ankle", type=Path, help="ankle marker CSV (time_s, ankle_z_m)")
+    a.add_argument("--emg", type=Path, help="EMG CSV (time_s, emg_V)")
     a.add_argument("--vibration", type=Path, help="free-vibration CSV (time_s, angle_rad)")
     a.add_argument(
         "--vibration-inertia",
@@ -172,6 +231,25 @@ def prepare(a: argparse.Namespace) -> None:
             raise ParameterError(
                 "--cohort", a.cohort, f"draws its own subjects: drop {', '.join(given)}"
             )
+    if a.command == "synth-session":
+        model_only = {"--activation-time": a.activation_time}
+        analytic_only = {
+            "--flight-height": a.flight_height,
+            "--emg-rise": a.emg_rise,
+            "--plate-offset": a.plate_offset,
+            "--plate-drift": a.plate_drift,
+        }
+        wrong = model_only if a.kind == "analytic" else analytic_only
+        for flag, value in wrong.items():
+            if value is not None:
+                other = "model" if a.kind == "analytic" else "analytic"
+                raise ParameterError(flag, value, f"applies to --kind {other} only")
+        if a.emg_rise is not None and not 0.0 <= a.emg_rise <= 0.2:
+            raise ParameterError("--emg-rise", a.emg_rise, "must be 0-0.2 s")
+        if a.activation_time is not None and a.activation_time < 0:
+            raise ParameterError("--activation-time", a.activation_time, "must be >= 0 s")
+    if a.command == "analyze" and a.rate is not None and not a.rate > 0:
+        raise ParameterError("--rate", a.rate, "must be a sampling rate > 0 Hz")
     if a.command == "simulate-human":
         if a.no_link and a.activation_knee_deg is not None:
             raise ParameterError("--no-link", True, "cannot be combined with --activation-knee-deg")
@@ -229,15 +307,41 @@ def run(a: argparse.Namespace) -> int:
         )
         return 0
     if a.command == "synth-session":
-        from jumpctl.study.lab import render_session
-
         subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
-        truth = render_session(
-            a.out, subj, HumanLink(a.k_ga, a.k_at, a.damping), a.activation_time, a.seed
-        )
+        link = HumanLink(a.k_ga, a.k_at, a.damping)
+        if a.kind == "model":
+            from jumpctl.study.lab import render_session
+
+            t_act = 0.675 if a.activation_time is None else a.activation_time
+            truth = render_session(a.out, subj, link, t_act, a.seed)
+            jump = truth["jump_height_m"]
+        else:
+            from jumpctl.study.synthetic import AnalyticJump, write_analytic_session
+
+            with flags_named(
+                a, {"flight_height_m": "--flight-height", "body_mass_kg": "--mass-kg"}
+            ):
+                jump_spec = AnalyticJump(
+                    body_mass_kg=a.mass_kg,
+                    flight_height_m=0.30 if a.flight_height is None else a.flight_height,
+                )
+            truth = write_analytic_session(
+                a.out,
+                jump_spec,
+                emg_rise_s=0.04 if a.emg_rise is None else a.emg_rise,
+                mtc_stiffness_N_per_m=link.series_stiffness_N_per_m / 2,
+                mtc_damping_N_s_per_m=link.damping_N_s_per_m / 2,
+                achilles_moment_arm_m=HumanDescription.from_subject(subj).achilles_moment_arm_m,
+                plate_offset_N=a.plate_offset or 0.0,
+                plate_drift_N_per_s=a.plate_drift or 0.0,
+                seed=a.seed,
+            )
+            jump = truth["jump_height_m"]
         print(
-            f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json into {a.final_out} "
-            f"(jump {truth['jump_height_m']:.3f} m, activation {truth['activation_time_s']:.3f} s)"
+            f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json ({a.kind}) into "
+            f"{a.final_out} (jump {jump:.3f} m above standing, flight "
+            f"{truth.get('flight_height_m', float('nan')):.3f} m, activation "
+            f"{truth['activation_time_s']:.3f} s)"
         )
         return 0
     if a.command == "analyze":
@@ -259,14 +363,23 @@ def run(a: argparse.Namespace) -> int:
                 executor=ex,
                 workers=a.workers,
                 progress=not a.no_progress,
+                plate_rate_Hz=a.rate,
             )
+        for step in s["skipped"]:
+            print(f"jumpctl analyze: skipped {step}", file=sys.stderr)
+
+        def num(key: str, fmt: str) -> str:
+            return "n/a" if s.get(key) is None else format(s[key], fmt)
+
         parts = (
             f"mass {s['body_mass_kg']:.2f} kg",
-            f"measured jump {s['measured_jump_height_m']:.3f} m",
-            f"activation {s['activation_time_s']:.3f} s",
-            f"simulated {s['simulated_jump_height_m']:.3f} m",
-            f"optimum {s['optimal_jump_height_m']:.3f} m at k_AT "
-            f"{s['optimal_stiffness_N_per_m']:.3g} N/m",
+            f"jump {s['measured_jump_height_m']:.3f} m above standing (flight "
+            f"{s['jump_height_impulse_m']:.3f} m by impulse, "
+            f"{s['jump_height_flight_time_m']:.3f} m by flight time)",
+            f"activation {num('activation_time_s', '.3f')} s",
+            f"simulated {num('simulated_jump_height_m', '.3f')} m",
+            f"optimum {num('optimal_jump_height_m', '.3f')} m at k_AT "
+            f"{num('optimal_stiffness_N_per_m', '.3g')} N/m",
         )
         print(", ".join(parts) + f" -> {a.final_out}")
         return 0

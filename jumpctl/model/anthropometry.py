@@ -2,13 +2,15 @@
 
 Sources:
 
-* **Mass fractions, centre-of-mass positions and sagittal radii of gyration**: Zatsiorsky &
+* **Mass fractions, centre-of-mass positions and transverse-axis radii of gyration**: Zatsiorsky &
   Seluyanov's data as adjusted to joint centres by de Leva (1996), "Adjustments to
   Zatsiorsky-Seluyanov's segment inertia parameters", J. Biomech. 29:1223–1230, Table 4 (the
   same values as the public dataset BMClab/BMC ``data/BSP{male,female}_ZdeLeva.txt``). Segment
   endpoints: head VERT–CERV, trunk CERV–MIDH, upper arm SJC–EJC, forearm EJC–WJC, hand WJC–MET3,
-  thigh HJC–KJC, shank KJC–AJC, foot HEEL–TTIP; positions are fractions of the segment length
-  from the first endpoint.
+  thigh HJC–KJC, shank KJC–LMAL, foot HEEL–TTIP; positions are fractions of the segment length
+  from the first endpoint. The head length VERT–CERV is de Leva's (Table 4) fraction of
+  stature; the trunk runs from the hip to that cervicale (not to the shoulder: the cervicale
+  lies 0.043 H above Winter's shoulder).
 * **Segment lengths as fractions of stature H**: Drillis & Contini (1966) as given in Winter
   (2009), *Biomechanics and Motor Control of Human Movement*, 4th ed., Fig. 4.1: foot length
   0.152 H, ankle height 0.039 H, knee height 0.285 H, hip height 0.530 H, shoulder height
@@ -34,32 +36,44 @@ __all__ = [
     "BodySegment",
     "segment_parameters",
     "four_segment_model",
+    "segment_lengths",
+    "standing_com_height_m",
+    "HEAD_FRACTION_OF_STATURE",
 ]
 
-#: de Leva (1996) Table 4: (mass fraction, COM from the first endpoint, sagittal radius of
-#: gyration about the COM), both as fractions of the segment length.
+#: de Leva (1996) Table 4: (mass fraction, COM from the first endpoint, radius of gyration
+#: about the *transverse* axis through the COM — the column de Leva heads "transverse"; the
+#: flexion–extension axis of a sagittal-plane model), the last two as fractions of the
+#: segment length. Endpoints: head VERT–CERV, trunk CERV–MIDH, upper arm SJC–EJC, forearm
+#: EJC–WJC, hand WJC–MET3, thigh HJC–KJC, shank KJC–LMAL, foot HEEL–TTIP.
 DE_LEVA: dict[str, dict[str, tuple[float, float, float]]] = {
     "male": {
-        "head": (0.0694, 0.5002, 0.303),
-        "trunk": (0.4346, 0.5138, 0.328),
-        "upper_arm": (0.0271, 0.5772, 0.285),
-        "forearm": (0.0162, 0.4574, 0.276),
-        "hand": (0.0061, 0.7900, 0.628),
+        "head": (0.0694, 0.5002, 0.315),
+        "trunk": (0.4346, 0.5138, 0.306),
+        "upper_arm": (0.0271, 0.5772, 0.269),
+        "forearm": (0.0162, 0.4574, 0.265),
+        "hand": (0.0061, 0.7900, 0.513),
         "thigh": (0.1416, 0.4095, 0.329),
-        "shank": (0.0433, 0.4395, 0.251),
-        "foot": (0.0137, 0.4415, 0.257),
+        "shank": (0.0433, 0.4459, 0.249),
+        "foot": (0.0137, 0.4415, 0.245),
     },
     "female": {
-        "head": (0.0668, 0.4841, 0.271),
-        "trunk": (0.4257, 0.4964, 0.307),
-        "upper_arm": (0.0255, 0.5754, 0.278),
-        "forearm": (0.0138, 0.4559, 0.261),
-        "hand": (0.0056, 0.7474, 0.531),
-        "thigh": (0.1478, 0.3612, 0.369),
-        "shank": (0.0481, 0.4352, 0.267),
-        "foot": (0.0129, 0.4014, 0.299),
+        "head": (0.0668, 0.4841, 0.295),
+        "trunk": (0.4257, 0.4964, 0.292),
+        "upper_arm": (0.0255, 0.5754, 0.260),
+        "forearm": (0.0138, 0.4559, 0.257),
+        "hand": (0.0056, 0.7474, 0.454),
+        "thigh": (0.1478, 0.3612, 0.364),
+        "shank": (0.0481, 0.4416, 0.267),
+        "foot": (0.0129, 0.4014, 0.279),
     },
 }
+
+#: de Leva (1996) Table 4: head length VERT–CERV (vertex to cervicale) as a fraction of the
+#: sample's mean stature (males 242.9 mm of 1741 mm, females 243.7 mm of 1735 mm). The
+#: cervicale, from which the trunk's and the head's fractions are measured, lies this far
+#: below the vertex; the shoulder joint, from which the arms hang, lies lower (Winter).
+HEAD_FRACTION_OF_STATURE = {"male": 242.9 / 1741.0, "female": 243.7 / 1735.0}
 
 #: Winter (2009) Fig. 4.1 (Drillis & Contini 1966): heights and lengths as fractions of stature.
 STATURE_FRACTIONS = {
@@ -104,16 +118,22 @@ def _check(stature_m: float, mass_kg: float, sex: str) -> None:
         raise ParameterError("sex", sex, f"must be one of {sorted(DE_LEVA)}")
 
 
-def segment_lengths(stature_m: float) -> dict[str, float]:
-    """Segment lengths [m] of de Leva's segments from stature (Winter Fig. 4.1)."""
+def segment_lengths(stature_m: float, sex: str = "male") -> dict[str, float]:
+    """Segment lengths [m] between de Leva's endpoints, from stature.
+
+    Legs and arms from Winter Fig. 4.1; the head VERT–CERV from de Leva's Table 4
+    (:data:`HEAD_FRACTION_OF_STATURE`); the trunk CERV–MIDH from the hip (Winter) up to that
+    cervicale, so that ankle height + shank + thigh + trunk + head = stature.
+    """
     f = STATURE_FRACTIONS
     h = stature_m
+    head = HEAD_FRACTION_OF_STATURE[sex] * h
     return {
         "foot": f["foot_length"] * h,
         "shank": (f["knee_height"] - f["ankle_height"]) * h,
         "thigh": (f["hip_height"] - f["knee_height"]) * h,
-        "trunk": (f["shoulder_height"] - f["hip_height"]) * h,
-        "head": (1.0 - f["shoulder_height"]) * h,
+        "trunk": (1.0 - f["hip_height"]) * h - head,
+        "head": head,
         "upper_arm": f["upper_arm"] * h,
         "forearm": f["forearm"] * h,
         "hand": f["hand"] * h,
@@ -129,7 +149,7 @@ def segment_parameters(
         ParameterError: implausible stature or mass, or unknown sex.
     """
     _check(stature_m, mass_kg, sex)
-    lengths = segment_lengths(stature_m)
+    lengths = segment_lengths(stature_m, sex)
     out = {}
     for name, (mf, cf, rf) in DE_LEVA[sex].items():
         L = lengths[name]
@@ -168,7 +188,7 @@ def four_segment_model(
             seg["head"].inertia_com_kg_m2,
         ),  # head runs VERT (top) -> CERV
     ]
-    shoulder = trunk_len
+    shoulder = (STATURE_FRACTIONS["shoulder_height"] - STATURE_FRACTIONS["hip_height"]) * stature_m
     top = shoulder
     for name in ("upper_arm", "forearm", "hand"):  # hanging down from the shoulder
         s = seg[name]
@@ -179,3 +199,23 @@ def four_segment_model(
     inertia = sum(p[2] + p[0] * (p[1] - c) ** 2 for p in parts)
     hat = BodySegment("trunk_head_arms", m, trunk_len + seg["head"].length_m, c, inertia)
     return {**legs, "trunk_head_arms": hat}
+
+
+def standing_com_height_m(stature_m: float, mass_kg: float, sex: str = "male") -> float:
+    """Whole-body COM height [m] standing upright, foot flat (the check of the tables).
+
+    The foot's COM at half the ankle height; shank, thigh and the trunk+head+arms body stacked
+    vertically on the ankle (:func:`four_segment_model`).
+    """
+    body = four_segment_model(stature_m, mass_kg, sex)
+    ankle = STATURE_FRACTIONS["ankle_height"] * stature_m
+    foot, shank, thigh, hat = (body[k] for k in ("foot", "shank", "thigh", "trunk_head_arms"))
+    knee = ankle + shank.length_m
+    hip = knee + thigh.length_m
+    heights = (
+        (foot.mass_kg, 0.5 * ankle),
+        (shank.mass_kg, knee - shank.com_from_proximal_m),
+        (thigh.mass_kg, hip - thigh.com_from_proximal_m),
+        (hat.mass_kg, hip + hat.com_from_proximal_m),
+    )
+    return sum(m * z for m, z in heights) / sum(m for m, _ in heights)

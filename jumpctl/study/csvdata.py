@@ -1,4 +1,4 @@
-"""Reading the recordings' CSV files: named numeric columns, checked sampling."""
+"""The recordings' CSV files: named numeric columns, checked sampling; writing columns."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from jumpctl.exceptions import DataError
 
-__all__ = ["read_columns", "check_rate"]
+__all__ = ["read_columns", "check_rate", "write_columns"]
 
 
 def read_columns(path: str | Path, columns: tuple[str, ...], min_rows: int = 10) -> dict:
@@ -70,3 +70,12 @@ def check_rate(path, t: np.ndarray, rate_Hz: float | None, min_rate_Hz: float = 
     if fs < min_rate_Hz:
         raise DataError(path, "sampling", f"{fs:.1f} Hz, need at least {min_rate_Hz:.0f} Hz")
     return fs
+
+
+def write_columns(path: str | Path, header: tuple[str, ...], cols: list[np.ndarray]) -> None:
+    """Write equal-length columns as a CSV file with a header row (atomically)."""
+    from jumpctl.io.atomic import atomic_write_text
+
+    rows = np.column_stack(cols)
+    lines = [",".join(header)] + [",".join(f"{x:.9g}" for x in r) for r in rows]
+    atomic_write_text(path, "\n".join(lines) + "\n")

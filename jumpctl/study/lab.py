@@ -1,23 +1,18 @@
-"""A subject's session: synthetic recordings of a virtual subject, and ``jumpctl analyze``.
+"""One subject's session: ``jumpctl analyze`` (§2.2) on the recordings a lab has.
 
-:func:`render_session` simulates a virtual subject (the project's own human model and
-controller) and renders what a lab would record: force plate, ankle marker, EMG and a
-free-vibration test, with realistic noise, plus ``truth.json`` with the values used.
+:func:`analyze_session` runs the chapter's pipeline on a subject's files (formats in
+:mod:`jumpctl.study.recordings`). The force plate alone gives the body mass, the jump height
+by take-off impulse and by flight time, the COG trajectory of eq. 15 and the movement phases.
+With the ankle marker, the COG relative to the ankle (eq. 16) and the timing × stiffness sweep
+at that trajectory; with the EMG as well, the subject-specific simulation at the measured
+activation. The free vibration gives the muscle–tendon stiffness and damping (else the
+defaults of :class:`~jumpctl.model.human.HumanLink`, labelled as such). What needs a missing
+file is ``null`` in ``summary.json`` with its reason under ``not_available``, never guessed,
+and the step that needs it is listed under ``skipped``.
 
-:func:`analyze_session` runs the chapter's pipeline on such files (or on real ones in the same
-format, see :mod:`jumpctl.study.recordings`): body mass, COG trajectory and jump height from the
-plate, COG relative to the ankle, activation from the EMG, stiffness and damping from the free
-vibration; then the subject-specific simulation with the measured COG trajectory and
-activation, and the subject's optimal activation instant and Achilles-tendon stiffness.
-
-EMG rendering. Surface EMG is band-limited noise (20–450 Hz) modulated by an excitation
-envelope that rises in 20 ms from 5 % to its peak (the burst), decays (15 ms) towards 25 %
-until take-off and falls to rest after it. The envelope's timing is placed so that the
-chapter's own processing (band-pass, rectification, low-pass, normalisation, 95 % crossing),
-applied to its noise-free expectation, gives the virtual subject's activation instant; the
-stochastic carrier then decides how well the pipeline recovers it (over 30 noise seeds: bias
-0.4 ms, standard deviation 2.6 ms, 90 % within 5 ms). A slow rise or a long plateau makes the
-95 %-of-maximum rule ill-posed under that ripple (tens of ms).
+Synthetic sessions: :func:`render_session` (the project's own model, re-exported from
+:mod:`jumpctl.study.model_session`) and :func:`jumpctl.study.synthetic.write_analytic_session`
+(independent of it).
 """
 
 from __future__ import annotations
@@ -29,185 +24,18 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 from scipy import signal
 
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable, write_result
 from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject
-from jumpctl.model.leg import Contact
 from jumpctl.model.link import Activation, series_stiffness
-from jumpctl.sim.human import (
-    HumanJumpConfig,
-    SampledTrajectory,
-    human_leg,
-    simulate_human,
-    start_com_above_ankle,
-    start_posture,
-)
+from jumpctl.study.csvdata import write_columns
+from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
 from jumpctl.study.recordings import analyze_emg, analyze_plate, analyze_vibration, ankle_on_clock
-from jumpctl.study.sweep import SweepSpec, study
 
 __all__ = ["render_session", "analyze_session", "VIBRATION_INERTIA_KG_M2"]
-
-#: Moment of inertia of the free-vibration rig's load about the ankle [kg·m²] (synthetic).
-VIBRATION_INERTIA_KG_M2 = 0.6
-_PRE_S = 0.5  # quiet standing before the movement in a rendered record [s]
-
-
-def _csv(path: Path, header: tuple[str, ...], cols: list[np.ndarray]) -> None:
-    rows = np.column_stack(cols)
-    lines = [",".join(header)] + [",".join(f"{x:.9g}" for x in r) for r in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def _ankle_heights(leg, q6: np.ndarray) -> np.ndarray:
-    air, d = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
-    fid = leg.frames[Contact.FLIGHT].ankle
-    out = np.empty(len(q6))
-    for i, q in enumerate(q6):
-        pin.framesForwardKinematics(air, d, q)
-        out[i] = d.oMf[fid].translation[2]
-    return out
-
-
-def _emg_envelope(t: np.ndarray, t_on: float, t_off: float) -> np.ndarray:
-    """Excitation: 5 % rest, 20 ms rise to the burst peak, 15 ms decay to 25 %, rest after."""
-    u = np.full_like(t, 0.05)
-    rise = 0.02
-    r = (t >= t_on) & (t < t_on + rise)
-    u[r] = 0.05 + 0.95 * (t[r] - t_on) / rise
-    p = (t >= t_on + rise) & (t < t_off)
-    u[p] = 0.25 + 0.75 * np.exp(-(t[p] - t_on - rise) / 0.015)
-    return u
-
-
-def _processed_expectation(t, u, lowpass_Hz: float = 15.0, until: float | None = None) -> float:
-    """95 % crossing of the noise-free processed envelope (rectified mean ∝ u)."""
-    fs = 1.0 / (t[1] - t[0])
-    b, a = signal.butter(2, lowpass_Hz / (fs / 2))
-    e = signal.filtfilt(b, a, u)
-    win = t <= until if until is not None else np.ones_like(t, bool)
-    k = int(np.argmax(np.where(win, e, -np.inf)))
-    e = e / e[k]
-    i = int(np.flatnonzero(e[:k] < 0.95)[-1])
-    return float(t[i] + (0.95 - e[i]) / (e[i + 1] - e[i]) * (t[i + 1] - t[i]))
-
-
-def render_session(
-    out_dir: str | Path,
-    subject: HumanSubject | None = None,
-    link: HumanLink | None = None,
-    activation_time_s: float = 0.675,
-    seed: int = 0,
-) -> dict:
-    """Simulate a virtual subject and write plate, ankle, EMG and free-vibration CSV files.
-
-    Args:
-        out_dir: Directory for ``plate.csv``, ``ankle.csv``, ``emg.csv``, ``vibration.csv``,
-            ``truth.json``.
-        subject: The virtual subject (default: the chapter's mean subject).
-        link: Its muscle–tendon properties, both legs.
-        activation_time_s: Its activation instant from the start of the movement [s].
-        seed: Noise seed.
-
-    Returns:
-        The truth record (also in ``truth.json``).
-    """
-    subject = subject or HumanSubject()
-    link = link or HumanLink(k_at_N_per_m=8.0e5)
-    rng = np.random.default_rng(seed)
-    cfg = HumanJumpConfig(
-        subject=subject,
-        link=link,
-        activation=Activation(time_s=activation_time_s, knee_angle_rad=None),
-    )
-    leg = human_leg(subject)
-    res = simulate_human(cfg, leg)
-    a, s = res.arrays, res.summary
-    g, m = leg.gravity_mps2, leg.mass_kg
-    t_sim = a["t"]
-    to = s["takeoff_time_s"]
-    vz = s["takeoff_com_velocity_mps"][1]
-    t_flight = 2 * vz / g
-    t_land = to + t_flight
-    T = _PRE_S + t_land + 1.5
-    t = np.arange(0.0, T, 1e-3)
-    ts = t - _PRE_S
-    F = np.zeros_like(t)
-    stance = (ts >= 0) & (ts < to)
-    F[stance] = np.interp(ts[stance], t_sim, a["grf"][:, 1]) - m * g
-    fl = (ts >= to) & (ts < t_land)
-    F[fl] = -m * g
-    land = ts >= t_land
-    w = 15.0  # critically damped landing, 15 rad/s
-    tl = ts[land] - t_land
-    F[land] = m * vz * w * (2 - w * tl) * np.exp(-w * tl)
-    F += rng.normal(0, 2.0, t.size) + 1.0 * np.sin(2 * np.pi * 50 * t)
-    # ankle marker at 200 Hz: simulated to the apex, then the posture rides the COG
-    tm = np.arange(0.0, T, 5e-3)
-    tms = tm - _PRE_S
-    za_sim = _ankle_heights(leg, a["q"])
-    za0 = za_sim[0]
-    apex_t = t_sim[-1]
-    com_apex = a["com_position"][-1, 1]
-    za = np.full_like(tm, za0)
-    on = (tms >= 0) & (tms <= apex_t)
-    za[on] = np.interp(tms[on], t_sim, za_sim)
-    fall = (tms > apex_t) & (tms < t_land)
-    com_ball = com_apex - 0.5 * g * (tms[fall] - apex_t) ** 2
-    za[fall] = za_sim[-1] + com_ball - com_apex
-    after = tms >= t_land
-    za_land = za_sim[-1] + (com_apex - 0.5 * g * (t_land - apex_t) ** 2) - com_apex
-    za[after] = za0 + (za_land - za0) * np.exp(-(tms[after] - t_land) / 0.05)
-    za += rng.normal(0, 1e-3, tm.size)
-    # EMG at 1 kHz
-    t_act_rec = _PRE_S + s["activation_time_s"]
-    t_off = _PRE_S + to
-    t_on = t_act_rec - 0.03
-    for _ in range(5):
-        u = _emg_envelope(t, t_on, t_off)
-        t_on += t_act_rec - _processed_expectation(t, u, until=t_off)
-    u = _emg_envelope(t, t_on, t_off)
-    b, aa = signal.butter(4, [20 / 500, 450 / 500], btype="band")
-    carrier = signal.filtfilt(b, aa, rng.normal(size=t.size))
-    carrier /= np.std(carrier)
-    emg = 1e-3 * u * carrier + rng.normal(0, 2e-5, t.size)
-    # free vibration of one leg: the complex k_GA, k_AT in series; half the joined leg
-    r = HumanDescription.from_subject(subject).achilles_moment_arm_m
-    k_leg = link.series_stiffness_N_per_m / 2
-    b_leg = link.damping_N_s_per_m / 2
-    K, B, J = k_leg * r**2, b_leg * r**2, VIBRATION_INERTIA_KG_M2
-    wn = math.sqrt(K / J)
-    zeta = B / (2 * math.sqrt(K * J))
-    wd = wn * math.sqrt(1 - zeta**2)
-    tv = np.arange(0.0, 3.0, 2e-3)
-    ang = 0.05 * np.exp(-zeta * wn * tv) * (np.cos(wd * tv) + zeta * wn / wd * np.sin(wd * tv))
-    ang += 0.1 + rng.normal(0, 5e-4, tv.size)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    _csv(out / "plate.csv", ("time_s", "force_z_N"), [t, F])
-    _csv(out / "ankle.csv", ("time_s", "ankle_z_m"), [tm, za])
-    _csv(out / "emg.csv", ("time_s", "emg_V"), [t, emg])
-    _csv(out / "vibration.csv", ("time_s", "angle_rad"), [tv, ang])
-    truth = {
-        "subject": asdict(subject),
-        "body_mass_kg": m,
-        "jump_height_m": s["jump_height_m"],
-        "activation_time_s": t_act_rec,
-        "activation_knee_angle_deg": s["activation_knee_angle_deg"],
-        "takeoff_time_s": _PRE_S + to,
-        "k_ga_N_per_m": link.k_ga_N_per_m,
-        "k_at_N_per_m": link.k_at_N_per_m,
-        "damping_N_s_per_m": link.damping_N_s_per_m,
-        "vibration_inertia_kg_m2": J,
-        "natural_frequency_Hz": wn / (2 * math.pi),
-        "damping_ratio": zeta,
-        "seed": seed,
-    }
-    atomic_write_text(out / "truth.json", json.dumps(to_jsonable(truth), indent=2) + "\n")
-    return truth
 
 
 def _smooth(x: np.ndarray, fs: float, cutoff_Hz: float) -> np.ndarray:
@@ -215,44 +43,82 @@ def _smooth(x: np.ndarray, fs: float, cutoff_Hz: float) -> np.ndarray:
     return signal.filtfilt(b, a, x)
 
 
+def _plate_summary(pa) -> dict:
+    return {
+        "body_mass_kg": pa.body_mass_kg,
+        "measured_jump_height_m": pa.jump_height_m,
+        "jump_height_impulse_m": pa.flight_height_impulse_m,
+        "jump_height_flight_time_m": pa.flight_height_flight_time_m,
+        "flight_time_s": pa.flight_time_s,
+        "takeoff_velocity_mps": pa.takeoff_velocity_mps,
+        "takeoff_com_rise_m": float(pa.com_rise_m[-1]),
+        "lowest_com_m": float(np.min(pa.com_rise_m)),
+        "measured_takeoff_time_s": pa.takeoff_time_s,
+        "measured_landing_time_s": pa.landing_time_s,
+        "movement_onset_s": pa.movement_onset_s,
+        "phases_s": pa.phases_s,
+        "plate_quality": pa.quality,
+    }
+
+
 def analyze_session(
     plate: str | Path,
-    ankle: str | Path,
-    emg: str | Path,
+    ankle: str | Path | None,
+    emg: str | Path | None,
     out_dir: str | Path,
     height_m: float,
     sex: str = "male",
     vibration: str | Path | None = None,
     vibration_inertia_kg_m2: float = VIBRATION_INERTIA_KG_M2,
     k_ga_N_per_m: float = HumanLink().k_ga_N_per_m,
-    spec: SweepSpec | None = None,
+    spec=None,
     emg_lowpass_Hz: float = 15.0,
     n_stiffness: int = 9,
     n_activation: int = 13,
     executor=None,
     workers: int | None = None,
     progress: bool = True,
+    plate_rate_Hz: float | None = None,
 ) -> dict:
     """The chapter's pipeline on one subject's recordings; writes results into ``out_dir``.
 
-    Outputs: ``summary.json`` (see the README), ``trajectory.npz`` (the subject-specific
-    simulation), ``measured.csv`` (processed signals) and ``sweep/`` (the timing × stiffness
-    grid at the measured COG trajectory).
+    Args:
+        plate: Force-plate file (required).
+        ankle: Ankle-marker file, or None (no y_TA, no simulation, no sweep).
+        emg: EMG file, or None (no activation instant, no simulation).
+        out_dir: Result directory.
+        height_m: Stature [m].
+        sex: de Leva's table.
+        vibration: Free-vibration file, or None (default link properties, labelled).
+        vibration_inertia_kg_m2: The free-vibration rig's load [kg·m²].
+        k_ga_N_per_m: Gastrocnemius stiffness, both legs [N/m].
+        spec: Sweep grid (default: around the subject's own stiffness and trajectory).
+        emg_lowpass_Hz: Low-pass corner of the EMG envelope [Hz].
+        n_stiffness: Stiffness values of the default grid.
+        n_activation: Activation instants of the default grid.
+        executor: ``concurrent.futures`` executor for the sweep.
+        workers: Worker processes for the sweep.
+        progress: Show a progress bar.
+        plate_rate_Hz: Sampling rate of a plate file without a time column [Hz].
+
+    Outputs: ``summary.json``, ``measured.csv`` (processed signals), ``human.urdf``; with the
+    simulation ``trajectory.npz``; with the sweep ``sweep/``.
 
     Raises:
         DataError: an unusable recording (file, column and reason named).
         ParameterError: implausible stature, or a measured muscle–tendon stiffness not below
             the gastrocnemius stiffness (so no tendon stiffness fits in series).
     """
-    pa = analyze_plate(plate)
-    subject = HumanSubject(height_m, round(pa.body_mass_kg, 3), sex)
-    leg = human_leg(subject)
-    g = leg.gravity_mps2
-    t = pa.t
-    ya, va, aa = ankle_on_clock(ankle, t)
     if not (math.isfinite(emg_lowpass_Hz) and 0 < emg_lowpass_Hz < 200):
         raise ParameterError("emg_lowpass_Hz", emg_lowpass_Hz, "must be in (0, 200) Hz")
-    em = analyze_emg(emg, until_s=pa.takeoff_time_s, lowpass_Hz=emg_lowpass_Hz)
+    pa = analyze_plate(plate, rate_Hz=plate_rate_Hz)
+    subject = HumanSubject(height_m, round(pa.body_mass_kg, 3), sex)
+    t = pa.t
+    na: dict[str, str] = {}
+    skipped: list[str] = []
+    em = analyze_emg(emg, until_s=pa.takeoff_time_s, lowpass_Hz=emg_lowpass_Hz) if emg else None
+    if em is None:
+        na["activation_time_s"] = "needs --emg"
     if vibration is not None:
         r = HumanDescription.from_subject(subject).achilles_moment_arm_m
         vib = analyze_vibration(vibration, vibration_inertia_kg_m2, r)
@@ -264,90 +130,146 @@ def analyze_session(
                 f"must exceed the measured muscle-tendon stiffness {k_mtc:.4g} N/m (both legs)",
             )
         k_at = 1.0 / (1.0 / k_mtc - 1.0 / k_ga_N_per_m)
+        source = f"free vibration ({Path(vibration).name})"
     else:
         vib, link0 = None, HumanLink(k_ga_N_per_m=k_ga_N_per_m)
         k_at, b = link0.k_at_N_per_m, link0.damping_N_s_per_m
         k_mtc = series_stiffness(k_ga_N_per_m, k_at)
-    link = HumanLink(k_ga_N_per_m, k_at, b)
-    # the simulation starts 0.1 s before the movement; y_TA relative to its start value
-    fs = 1.0 / float(np.median(np.diff(t)))
-    i0 = int(np.searchsorted(t, max(pa.movement_onset_s - 0.1, t[0])))
-    a_T = _smooth(pa.com_acceleration_mps2, fs, 20.0)
-    y_ta = pa.com_rise_m - ya
-    v_ta = pa.com_velocity_mps - va
-    a_ta = a_T - aa
-    q0 = start_posture(leg)
-    y0 = start_com_above_ankle(leg, np.concatenate([[math.radians(20.0)], q0]))
-    ts = t[i0:] - t[i0]
-    key = hashlib.sha1(np.ascontiguousarray(np.column_stack([t, y_ta])).tobytes()).hexdigest()
-    ref = SampledTrajectory(
-        ts, y0 + y_ta[i0:] - y_ta[i0], v_ta[i0:], a_ta[i0:], key=f"measured-{key}"
-    )
-    t_act = em.activation_time_s - t[i0]
-    base = HumanJumpConfig(subject=subject, link=link, y_ta_ref=ref)
-    run = simulate_human(
-        replace(base, activation=Activation(time_s=max(t_act, 0.0), knee_angle_rad=None)), leg
-    )
-    # timing x stiffness at the measured COG trajectory: instants from the lowest COG to
-    # take-off, tendon stiffness on a log range around the measured one
-    t_low = float(ts[int(np.argmin(ref.y_m))])
-    t_end = float(ts[-1]) - 0.01
-    spec = spec or SweepSpec(
-        stiffness_N_per_m=tuple(np.geomspace(k_at / 10, k_at * 10, n_stiffness).tolist()),
-        activation_times_s=tuple(np.linspace(t_low, t_end, n_activation).tolist()),
-        k_ga_N_per_m=k_ga_N_per_m,
-        damping_N_s_per_m=b,
-    )
-    out = Path(out_dir)
-    sw = study(
-        [subject],
-        spec,
-        out / "sweep",
-        own_k_at_N_per_m=[k_at],
-        executor=executor,
-        workers=workers,
-        progress=progress,
-        references=[ref],
-    )
-    sub = sw["subjects"][0]
-    s = run.summary
-    summary = {
-        **s,
+        source = "default (Hof 1998; no --vibration)"
+        na["free_vibration"] = "needs --vibration"
+    summary: dict = {
         "kind": "analysis",
-        "body_mass_kg": pa.body_mass_kg,
-        "measured_jump_height_m": pa.jump_height_m,
-        "measured_takeoff_time_s": pa.takeoff_time_s,
-        "activation_time_s": em.activation_time_s,
-        "knee_angle_at_activation_deg": s["activation_knee_angle_deg"],
-        "simulated_jump_height_m": s["jump_height_m"],
-        "simulation_start_time_s": float(t[i0]),
+        **_plate_summary(pa),
+        "activation_time_s": em.activation_time_s if em else None,
+        "emg_quality": em.quality if em else None,
         "muscle_tendon_stiffness_N_per_m": k_mtc,
         "k_ga_N_per_m": k_ga_N_per_m,
         "k_at_N_per_m": k_at,
         "damping_N_s_per_m": b,
+        "link_properties_from": source,
         "free_vibration": asdict(vib) if vib is not None else None,
-        "optimal_activation_time_s": sub["optimal_activation_time_s"] + float(t[i0]),
-        "optimal_knee_angle_deg": sub["optimal_knee_angle_deg"],
-        "optimal_stiffness_N_per_m": sub["optimal_k_at_N_per_m"],
-        "optimal_jump_height_m": sub["optimal_jump_height_m"],
-        "own_stiffness_best_timing_jump_height_m": sub.get("own_jump_height_m"),
-        "own_stiffness_optimal_knee_angle_deg": sub.get("own_best_knee_angle_deg"),
-        "activation_knee_angle_before_optimum_deg": (
-            s["activation_knee_angle_deg"] - sub["own_best_knee_angle_deg"]
-            if sub.get("own_best_knee_angle_deg") is not None
-            else None
-        ),
-        "stiffness_ratio_optimal_to_own": sub.get("stiffness_ratio_optimal_to_own"),
-        "stiffness_optimum_interior": sub["stiffness_optimum_interior"],
-        "gravity_mps2": g,
-        "mass_kg": leg.mass_kg,
     }
-    arrays = dict(run.arrays)
-    write_result(out, summary, arrays)
-    atomic_write_text(out / "human.urdf", leg.urdf_text)  # type: ignore[attr-defined]
-    _csv(
-        out / "measured.csv",
-        ("time_s", "com_rise_m", "ankle_z_m", "y_ta_m", "emg_envelope"),
-        [t, pa.com_rise_m, ya, y_ta, np.interp(t, em.t, em.envelope)],
-    )
+    cols = {"time_s": t, "com_rise_m": pa.com_rise_m, "com_velocity_mps": pa.com_velocity_mps}
+    out = Path(out_dir)
+    run = None
+    if ankle is None:
+        for k in ("y_ta", "sweep"):
+            na[k] = "needs --ankle"
+        na["simulation"] = "needs --ankle" + (" and --emg" if em is None else "")
+        skipped += [
+            "subject-specific simulation (needs --ankle and --emg)",
+            "timing x stiffness sweep (needs --ankle)",
+        ]
+    else:
+        from jumpctl.sim.human import (
+            HumanJumpConfig,
+            SampledTrajectory,
+            human_leg,
+            simulate_human,
+            start_com_above_ankle,
+            start_posture,
+        )
+        from jumpctl.study.sweep import SweepSpec, study
+
+        leg = human_leg(subject)
+        ya, va, aa = ankle_on_clock(ankle, t)
+        fs = 1.0 / float(np.median(np.diff(t)))
+        # the simulation starts 0.1 s before the movement; y_TA relative to its start value
+        i0 = int(np.searchsorted(t, max(pa.movement_onset_s - 0.1, t[0])))
+        y_ta = pa.com_rise_m - ya
+        a_ta = _smooth(pa.com_acceleration_mps2, fs, 20.0) - aa
+        q0 = start_posture(leg)
+        y0 = start_com_above_ankle(leg, np.concatenate([[math.radians(20.0)], q0]))
+        ts = t[i0:] - t[i0]
+        key = hashlib.sha1(np.ascontiguousarray(np.column_stack([t, y_ta])).tobytes()).hexdigest()
+        ref = SampledTrajectory(
+            ts,
+            y0 + y_ta[i0:] - y_ta[i0],
+            pa.com_velocity_mps[i0:] - va[i0:],
+            a_ta[i0:],
+            key=f"measured-{key}",
+        )
+        cols.update({"ankle_z_m": ya, "y_ta_m": y_ta})
+        link = HumanLink(k_ga_N_per_m, k_at, b)
+        base = HumanJumpConfig(subject=subject, link=link, y_ta_ref=ref)
+        if em is not None:
+            t_act = em.activation_time_s - t[i0]
+            run = simulate_human(
+                replace(base, activation=Activation(time_s=max(t_act, 0.0), knee_angle_rad=None)),
+                leg,
+            )
+        else:
+            na["simulation"] = "needs --emg"
+            skipped.append("subject-specific simulation (needs --emg)")
+        t_low = float(ts[int(np.argmin(ref.y_m))])
+        t_end = float(ts[-1]) - 0.01
+        spec = spec or SweepSpec(
+            stiffness_N_per_m=tuple(np.geomspace(k_at / 10, k_at * 10, n_stiffness).tolist()),
+            activation_times_s=tuple(np.linspace(t_low, t_end, n_activation).tolist()),
+            k_ga_N_per_m=k_ga_N_per_m,
+            damping_N_s_per_m=b,
+        )
+        sw = study(
+            [subject],
+            spec,
+            out / "sweep",
+            own_k_at_N_per_m=[k_at],
+            executor=executor,
+            workers=workers,
+            progress=progress,
+            references=[ref],
+        )
+        sub = sw["subjects"][0]
+        own_knee = sub.get("own_best_knee_angle_deg")
+        summary.update(
+            {
+                "simulation_start_time_s": float(t[i0]),
+                "optimal_activation_time_s": sub["optimal_activation_time_s"] + float(t[i0]),
+                "optimal_knee_angle_deg": sub["optimal_knee_angle_deg"],
+                "optimal_stiffness_N_per_m": sub["optimal_k_at_N_per_m"],
+                "optimal_jump_height_m": sub["optimal_jump_height_m"],
+                "own_stiffness_best_timing_jump_height_m": sub.get("own_jump_height_m"),
+                "own_stiffness_optimal_knee_angle_deg": own_knee,
+                "stiffness_ratio_optimal_to_own": sub.get("stiffness_ratio_optimal_to_own"),
+                "stiffness_optimum_interior": sub["stiffness_optimum_interior"],
+            }
+        )
+        atomic_write_text(out / "human.urdf", leg.urdf_text)  # type: ignore[attr-defined]
+        if run is not None:
+            s = run.summary
+            summary = {**s, **summary}
+            summary.update(
+                {
+                    "knee_angle_at_activation_deg": s["activation_knee_angle_deg"],
+                    "simulated_jump_height_m": s["jump_height_m"],
+                    "activation_knee_angle_before_optimum_deg": (
+                        s["activation_knee_angle_deg"] - own_knee if own_knee is not None else None
+                    ),
+                    "activation_time_s": em.activation_time_s,
+                    "gravity_mps2": leg.gravity_mps2,
+                    "mass_kg": leg.mass_kg,
+                }
+            )
+    for key in (
+        "simulated_jump_height_m",
+        "knee_angle_at_activation_deg",
+        "activation_knee_angle_before_optimum_deg",
+    ):
+        if key not in summary:
+            summary[key] = None
+            na[key] = na.get("simulation", "needs --ankle and --emg")
+    for key in ("optimal_activation_time_s", "optimal_stiffness_N_per_m", "optimal_jump_height_m"):
+        if key not in summary:
+            summary[key] = None
+            na[key] = "needs --ankle"
+    summary["not_available"] = na
+    summary["skipped"] = skipped
+    if em is not None:
+        cols["emg_envelope"] = np.interp(t, em.t, em.envelope)
+    out.mkdir(parents=True, exist_ok=True)
+    if run is not None:
+        write_result(out, summary, dict(run.arrays))
+    else:
+        atomic_write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    write_columns(out / "measured.csv", tuple(cols), list(cols.values()))
     return summary

@@ -12,9 +12,9 @@ with an unknown offset and a slow drift:
 * **Drift** [N/s]: from the standing level before the jump and that of the last 0.4 s when the
   subject stands still again (the true load is the same), else from the slope of the flight
   when it is significant (> 3 standard errors); removed from the whole record.
-* **Quiet standing**: the 0.5 s (at least 0.2 s) before the movement onset; the onset is
-  30 ms before the force first leaves the standing level by 5 standard deviations of the
-  quiet record (or 10 N) (Owen et al. 2014, J Strength Cond Res 28:1552). Body weight is the
+* **Quiet standing**: the 0.5 s (at least 0.2 s) ending 30 ms before the movement onset, where
+  the force first leaves the standing level by 5 standard deviations of the quiet record (or
+  10 N) (after Owen et al. 2014, J Strength Cond Res 28:1552). Body weight is the
   standing level minus the unloaded level, so an offset cancels.
 * **COG** (eq. 15): net force (F − standing level)/m integrated twice from the quiet stance
   (v = 0) to take-off (trapezoids).
@@ -265,9 +265,10 @@ def analyze_force(
             "quiet standing",
             f"none: the force leaves the standing level within the first {_MIN_QUIET_S:.1f} s",
         )
-    k_on = max(int(out[0]) - int(round(0.03 / dt)), n_q)
-    k_q0 = max(k_on - int(round(_QUIET_S / dt)), 0)
-    stand = float(np.mean(Fc[k_q0:k_on]))
+    k_on = int(out[0])
+    k_qend = max(k_on - int(round(0.03 / dt)), n_q)
+    k_q0 = max(k_qend - int(round(_QUIET_S / dt)), 0)
+    stand = float(np.mean(Fc[k_q0:k_qend]))
     W = stand - unloaded
     m = W / g
     if not 20.0 <= m <= 250.0:
@@ -304,7 +305,7 @@ def analyze_force(
         "quiet_noise_sd_N": sd_q,
         "flight_noise_sd_N": sd_f,
         "flight_threshold_N": thr,
-        "quiet_window_s": float((k_on - k_q0) * dt),
+        "quiet_window_s": float((k_qend - k_q0) * dt),
     }
     return PlateAnalysis(
         m,

@@ -40,6 +40,7 @@ from scipy import interpolate, optimize, signal
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable
+from jumpctl.study.csvdata import write_columns
 
 __all__ = [
     "AnalyticJump",
@@ -242,12 +243,6 @@ def free_vibration_record(
     return rest_rad + amplitude_rad * env * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
 
 
-def _csv(path: Path, header: tuple[str, ...], cols: list[np.ndarray]) -> None:
-    rows = np.column_stack(cols)
-    lines = [",".join(header)] + [",".join(f"{x:.9g}" for x in r) for r in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
 def write_analytic_session(
     out_dir: str | Path,
     jump: AnalyticJump | None = None,
@@ -302,10 +297,10 @@ def write_analytic_session(
     ang += rng.normal(0, 5e-4, tv.size)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _csv(out / "plate.csv", ("time_s", "force_z_N"), [t, F])
-    _csv(out / "ankle.csv", ("time_s", "ankle_z_m"), [tm, za])
-    _csv(out / "emg.csv", ("time_s", "emg_V"), [t, emg])
-    _csv(out / "vibration.csv", ("time_s", "angle_rad"), [tv, ang])
+    write_columns(out / "plate.csv", ("time_s", "force_z_N"), [t, F])
+    write_columns(out / "ankle.csv", ("time_s", "ankle_z_m"), [tm, za])
+    write_columns(out / "emg.csv", ("time_s", "emg_V"), [t, emg])
+    write_columns(out / "vibration.csv", ("time_s", "angle_rad"), [tv, ang])
     J = vibration_inertia_kg_m2
     truth = {
         "kind_of_truth": "analytic (independent of the project's model)",

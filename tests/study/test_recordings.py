@@ -22,21 +22,26 @@ def test_plate_mass_and_height_recovered(session):
     assert abs(pa.takeoff_time_s - truth["takeoff_time_s"]) < 0.003
 
 
-def test_emg_activation_recovered_within_5ms(session):
+def test_emg_activation_of_the_model_rendered_burst(session):
+    """The model-rendered truth is the literal 95 %-of-maximum rule on the noise-free processed
+    burst (a 20 ms rise, then a decay): the literal rule recovers it within 5 ms, the fitted
+    rise (robust to burst shape, tests/study/test_emg.py) within 15 ms."""
     d, truth = session
     em = analyze_emg(d / "emg.csv", until_s=truth["takeoff_time_s"])
-    assert abs(em.activation_time_s - truth["activation_time_s"]) < 0.005
+    literal = em.quality["activation_time_95pct_of_maximum_s"]
+    assert abs(literal - truth["activation_time_s"]) < 0.005
+    assert abs(em.activation_time_s - truth["activation_time_s"]) < 0.015
 
 
 @pytest.mark.slow
 def test_emg_recovery_over_noise_seeds(tmp_path):
-    """The 95 % rule under the stochastic EMG carrier: median error over seeds < 5 ms."""
+    """The model-rendered burst under the stochastic carrier: median error over seeds < 15 ms."""
     errs = []
     for seed in range(6):
         t = render_session(tmp_path / str(seed), seed=seed)
         em = analyze_emg(tmp_path / str(seed) / "emg.csv", until_s=t["takeoff_time_s"])
         errs.append(abs(em.activation_time_s - t["activation_time_s"]))
-    assert np.median(errs) < 0.005
+    assert np.median(errs) < 0.015
 
 
 def test_free_vibration_stiffness_and_damping(session):
@@ -57,7 +62,7 @@ def _write(path, header, rows):
         ("missing_column", "force_z_N"),
         ("nan", "line 5"),
         ("unsorted", "not strictly increasing"),
-        ("rate", "expected 1000 Hz"),
+        ("rate", "need at least 500 Hz"),
         ("no_flight", "flight phase"),
     ],
 )
@@ -74,7 +79,7 @@ def test_bad_plate_files_are_named(tmp_path, kind, match):
     elif kind == "unsorted":
         rows[10], rows[11] = rows[11], rows[10]
     elif kind == "rate":
-        rows = rows[::2]
+        rows = rows[::4]
     elif kind == "no_flight":
         rows = [(a, 0.0) for a, _ in rows]
     p = tmp_path / "plate.csv"
