@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from jumpctl.exceptions import DataError
 
@@ -195,7 +196,8 @@ def analyze_force(
     dt = float(np.median(np.diff(t)))
     n_q = max(int(round(_MIN_QUIET_S / dt)), 10)
     stand0 = float(np.median(F[:n_q]))
-    low0 = float(np.percentile(F, 0.5))
+    smooth = ndimage.uniform_filter1d(F, max(int(round(0.02 / dt)), 1))  # first pass only
+    low0 = float(np.percentile(smooth, 0.5))
     if stand0 - low0 < 100.0:
         raise DataError(
             path,
@@ -203,7 +205,7 @@ def analyze_force(
             f"none found: the force never falls more than {stand0 - low0:.0f} N below its "
             "starting level (a body weight is needed)",
         )
-    starts, ends = _runs(F < low0 + 0.1 * (stand0 - low0))
+    starts, ends = _runs(smooth < low0 + 0.1 * (stand0 - low0))
     j = int(np.argmax(ends - starts))
     i0, i1 = int(starts[j]), int(ends[j]) - 1
     if (i1 - i0) * dt < _MIN_FLIGHT_S:
@@ -257,6 +259,13 @@ def analyze_force(
     t_land = _crossing(t, Fc, i1, thr)
     # quiet standing: the force leaves the standing level for good
     sd_q = max(_robust_sd(Fc[:n_q]), 1e-9)
+    if sd_q > 0.02 * W0:
+        raise DataError(
+            path,
+            "quiet standing",
+            f"none: the first {_MIN_QUIET_S:.1f} s vary by {sd_q:.0f} N (SD), over 2 % of the "
+            "body weight; the record must start with the subject standing still",
+        )
     band = max(5 * sd_q, 10.0)
     out = np.flatnonzero(np.abs(Fc[:i0] - stand0) > band)
     if out.size == 0 or out[0] < n_q:
