@@ -40,3 +40,44 @@ def test_implausible_subjects_rejected():
         segment_parameters(1.803, -5.0)
     with pytest.raises(ParameterError, match="sex"):
         segment_parameters(1.803, 77.1, "other")
+
+
+@pytest.mark.parametrize("sex", ["male", "female"])
+@pytest.mark.parametrize("stature_m", [1.60, 1.803, 1.95])
+def test_standing_com_height_is_055_to_057_of_stature(sex, stature_m):
+    """Whole-body COM standing ≈ 0.55–0.57 of stature (Winter 2009, Fig. 4.1 / Table 4.1)."""
+    from jumpctl.model.anthropometry import standing_com_height_m
+
+    assert 0.55 <= standing_com_height_m(stature_m, 70.0, sex) / stature_m <= 0.57
+
+
+def test_trunk_and_head_measured_from_the_cervicale():
+    """de Leva's trunk runs CERV-MIDH and his head VERT-CERV (Table 4): recompute the lumped
+    body's COM from those landmarks, the arms hanging from the shoulder (Winter 0.818 H)."""
+    from jumpctl.model.anthropometry import HEAD_FRACTION_OF_STATURE
+
+    H, M = 1.803, 77.1
+    t = DE_LEVA["male"]
+    hip, vertex = 0.530 * H, H
+    cerv = vertex - HEAD_FRACTION_OF_STATURE["male"] * H
+    assert cerv > 0.818 * H + 0.03  # the cervicale is well above the shoulder
+    parts = [
+        (t["trunk"][0], cerv - t["trunk"][1] * (cerv - hip)),
+        (t["head"][0], vertex - t["head"][1] * (vertex - cerv)),
+    ]
+    top = 0.818 * H
+    for name, L in (("upper_arm", 0.186 * H), ("forearm", 0.146 * H), ("hand", 0.108 * H)):
+        parts.append((2 * t[name][0], top - t[name][1] * L))
+        top -= L
+    com = sum(m * z for m, z in parts) / sum(m for m, _ in parts)
+    hat = four_segment_model(H, M)["trunk_head_arms"]
+    assert hat.com_from_proximal_m == pytest.approx(com - hip, abs=1e-9)
+
+
+def test_inertia_uses_the_transverse_axis_radius():
+    """de Leva's "transverse" column (flexion-extension axis), e.g. male thigh 0.329, trunk 0.306,
+    foot 0.245, not the "sagittal" one (trunk 0.328, foot 0.257)."""
+    seg = segment_parameters(1.803, 77.1)
+    for name, r in (("trunk", 0.306), ("thigh", 0.329), ("shank", 0.249), ("foot", 0.245)):
+        s = seg[name]
+        assert s.inertia_com_kg_m2 == pytest.approx(s.mass_kg * (r * s.length_m) ** 2), name

@@ -103,3 +103,63 @@ def test_analyze_session_outputs(session, tmp_path):
     on_disk = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert on_disk["body_mass_kg"] == pytest.approx(s["body_mass_kg"])
     assert (tmp_path / "out" / "trajectory.npz").is_file()
+
+
+# --- the independent (analytic) subject, issue 15 item 2 ---------------------------------------
+
+
+@pytest.fixture(scope="module")
+def analytic_analysis(tmp_path_factory):
+    from jumpctl.model.human import HumanDescription, HumanLink, HumanSubject
+    from jumpctl.study.synthetic import AnalyticJump, write_analytic_session
+
+    d = tmp_path_factory.mktemp("analytic")
+    subj = HumanSubject(1.803, 77.1)
+    link = HumanLink(k_at_N_per_m=8e5)
+    truth = write_analytic_session(
+        d / "rec",
+        AnalyticJump(body_mass_kg=77.1),
+        mtc_stiffness_N_per_m=link.series_stiffness_N_per_m / 2,
+        mtc_damping_N_s_per_m=link.damping_N_s_per_m / 2,
+        achilles_moment_arm_m=HumanDescription.from_subject(subj).achilles_moment_arm_m,
+        plate_offset_N=5.0,
+        plate_drift_N_per_s=1.0,
+        seed=1,
+    )
+    s = analyze_session(
+        d / "rec" / "plate.csv",
+        d / "rec" / "ankle.csv",
+        d / "rec" / "emg.csv",
+        d / "out",
+        1.803,
+        vibration=d / "rec" / "vibration.csv",
+        n_stiffness=3,
+        n_activation=4,
+        workers=1,
+        progress=False,
+    )
+    return s, truth
+
+
+@pytest.mark.slow
+def test_analytic_subject_is_measured_within_1cm(analytic_analysis):
+    s, truth = analytic_analysis
+    assert abs(s["jump_height_impulse_m"] - truth["flight_height_m"]) < 0.01
+    assert abs(s["jump_height_flight_time_m"] - truth["flight_height_m"]) < 0.01
+    assert abs(s["measured_jump_height_m"] - truth["jump_height_m"]) < 0.01
+    assert s["body_mass_kg"] == pytest.approx(truth["body_mass_kg"], rel=3e-3)
+    assert abs(s["activation_time_s"] - truth["activation_time_s"]) < 0.03
+    assert s["free_vibration"]["fit_r2"] > 0.99
+    assert s["k_at_N_per_m"] == pytest.approx(8e5, rel=0.02)
+    assert s["not_available"] == {} and s["skipped"] == []
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True, reason="issue 15 item 1: the activation transition collapses the foot"
+)
+def test_analytic_subject_is_simulated_within_10_percent(analytic_analysis):
+    """Measured today: simulated 0.329 m against 0.453 m measured (apex above standing), -27 %."""
+    s, _ = analytic_analysis
+    rel = s["simulated_jump_height_m"] / s["measured_jump_height_m"] - 1
+    assert abs(rel) < 0.10, f"simulated {rel:+.1%} from the measured jump"
