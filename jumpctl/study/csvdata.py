@@ -10,7 +10,36 @@ import numpy as np
 
 from jumpctl.exceptions import DataError
 
-__all__ = ["read_columns", "check_rate", "write_columns"]
+__all__ = ["read_columns", "parse_cells", "check_rate", "write_columns"]
+
+
+def parse_cells(
+    path: str | Path,
+    rows: list[list[str]],
+    names: list[str] | tuple[str, ...],
+    idx: list[int],
+    first_line: int,
+) -> np.ndarray:
+    """The numeric cells of CSV rows (blank rows skipped) as an array, one column per name.
+
+    Raises:
+        DataError: a cell that is missing, not a number or not finite, with its line.
+    """
+    out = []
+    for line, row in enumerate(rows, start=first_line):
+        if not row or all(not x.strip() for x in row):
+            continue
+        vals = []
+        for c, i in zip(names, idx, strict=True):
+            try:
+                x = float(row[i])
+            except (IndexError, ValueError):
+                raise DataError(path, f"column {c!r} line {line}", "is not a number") from None
+            if not math.isfinite(x):
+                raise DataError(path, f"column {c!r} line {line}", f"is {row[i]!r}")
+            vals.append(x)
+        out.append(vals)
+    return np.asarray(out, dtype=float).reshape(len(out), len(names))
 
 
 def read_columns(path: str | Path, columns: tuple[str, ...], min_rows: int = 10) -> dict:
@@ -32,20 +61,9 @@ def read_columns(path: str | Path, columns: tuple[str, ...], min_rows: int = 10)
         missing = [c for c in columns if c not in header]
         if missing:
             raise DataError(path, f"column {missing[0]!r}", f"missing (found {header})")
-        idx = [header.index(c) for c in columns]
-        data: list[list[float]] = [[] for _ in columns]
-        for line, row in enumerate(reader, start=2):
-            if not row or all(not x.strip() for x in row):
-                continue
-            for j, (c, i) in enumerate(zip(columns, idx, strict=True)):
-                try:
-                    x = float(row[i])
-                except (IndexError, ValueError):
-                    raise DataError(path, f"column {c!r} line {line}", "is not a number") from None
-                if not math.isfinite(x):
-                    raise DataError(path, f"column {c!r} line {line}", f"is {row[i]!r}")
-                data[j].append(x)
-    out = {c: np.asarray(d) for c, d in zip(columns, data, strict=True)}
+        rows = list(reader)
+    values = parse_cells(path, rows, columns, [header.index(c) for c in columns], first_line=2)
+    out = {c: values[:, j] for j, c in enumerate(columns)}
     if len(out[columns[0]]) < min_rows:
         raise DataError(path, "rows", f"only {len(out[columns[0]])}, need at least {min_rows}")
     if "time_s" in out and np.any(np.diff(out["time_s"]) <= 0):

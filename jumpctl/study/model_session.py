@@ -38,7 +38,7 @@ from jumpctl.sim.human import (
     human_leg,
     simulate_human,
 )
-from jumpctl.study.csvdata import write_columns
+from jumpctl.study.synthetic import free_vibration_record, write_session_files
 
 __all__ = ["render_session", "VIBRATION_INERTIA_KG_M2"]
 
@@ -166,16 +166,9 @@ def render_session(
     K, B, J = k_leg * r**2, b_leg * r**2, VIBRATION_INERTIA_KG_M2
     wn = math.sqrt(K / J)
     zeta = B / (2 * math.sqrt(K * J))
-    wd = wn * math.sqrt(1 - zeta**2)
     tv = np.arange(0.0, 3.0, 2e-3)
-    ang = 0.05 * np.exp(-zeta * wn * tv) * (np.cos(wd * tv) + zeta * wn / wd * np.sin(wd * tv))
-    ang += 0.1 + rng.normal(0, 5e-4, tv.size)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_columns(out / "plate.csv", ("time_s", "force_z_N"), [t, F])
-    write_columns(out / "ankle.csv", ("time_s", "ankle_z_m"), [tm, za])
-    write_columns(out / "emg.csv", ("time_s", "emg_V"), [t, emg])
-    write_columns(out / "vibration.csv", ("time_s", "angle_rad"), [tv, ang])
+    ang = free_vibration_record(tv, K, B, J) + rng.normal(0, 5e-4, tv.size)
+    out = write_session_files(out_dir, (t, F), (tm, za), (t, emg), (tv, ang))
     truth = {
         "subject": asdict(subject),
         "body_mass_kg": m,

@@ -40,6 +40,7 @@ import numpy as np
 from scipy import ndimage
 
 from jumpctl.exceptions import DataError
+from jumpctl.study.csvdata import parse_cells
 
 __all__ = ["PlateAnalysis", "read_force", "analyze_plate", "analyze_force"]
 
@@ -96,17 +97,8 @@ def read_force(path: str | Path, rate_Hz: float | None = None) -> tuple[np.ndarr
         names = header
     else:
         raise DataError(path, "column 'time_s'", f"missing (found {header})")
-    idx = [header.index(c) for c in names]
-    data = np.empty((len(body), len(names)))
-    for line, row in enumerate(body, start=2 if has_header else 1):
-        for j, (c, i) in enumerate(zip(names, idx, strict=True)):
-            try:
-                x = float(row[i])
-            except (IndexError, ValueError):
-                raise DataError(path, f"column {c!r} line {line}", "is not a number") from None
-            if not math.isfinite(x):
-                raise DataError(path, f"column {c!r} line {line}", f"is {row[i]!r}")
-            data[line - (2 if has_header else 1), j] = x
+    first = 2 if has_header else 1
+    data = parse_cells(path, body, names, [header.index(c) for c in names], first_line=first)
     if len(data) < 200:
         raise DataError(path, "rows", f"only {len(data)}, need at least 200")
     if names[0] == "time_s":

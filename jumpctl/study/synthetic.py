@@ -49,6 +49,7 @@ __all__ = [
     "EMG_SHAPES_S",
     "free_vibration_record",
     "write_analytic_session",
+    "write_session_files",
 ]
 
 #: Burst rise times [s] of the EMG shapes exercised in the tests and the README.
@@ -243,6 +244,20 @@ def free_vibration_record(
     return rest_rad + amplitude_rad * env * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
 
 
+def write_session_files(out_dir: str | Path, plate, ankle, emg, vibration) -> Path:
+    """Write the four recordings, each a (time [s], values) pair, in the README's formats."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, col, (t, x) in (
+        ("plate.csv", "force_z_N", plate),
+        ("ankle.csv", "ankle_z_m", ankle),
+        ("emg.csv", "emg_V", emg),
+        ("vibration.csv", "angle_rad", vibration),
+    ):
+        write_columns(out / name, ("time_s", col), [t, x])
+    return out
+
+
 def write_analytic_session(
     out_dir: str | Path,
     jump: AnalyticJump | None = None,
@@ -295,12 +310,7 @@ def write_analytic_session(
     tv = np.round(np.arange(0.0, 3.0, 2e-3), 9)
     ang = free_vibration_record(tv, K, B, vibration_inertia_kg_m2)
     ang += rng.normal(0, 5e-4, tv.size)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    write_columns(out / "plate.csv", ("time_s", "force_z_N"), [t, F])
-    write_columns(out / "ankle.csv", ("time_s", "ankle_z_m"), [tm, za])
-    write_columns(out / "emg.csv", ("time_s", "emg_V"), [t, emg])
-    write_columns(out / "vibration.csv", ("time_s", "angle_rad"), [tv, ang])
+    out = write_session_files(out_dir, (t, F), (tm, za), (t, emg), (tv, ang))
     J = vibration_inertia_kg_m2
     truth = {
         "kind_of_truth": "analytic (independent of the project's model)",
