@@ -337,10 +337,11 @@ def run(a: argparse.Namespace) -> int:
                 seed=a.seed,
             )
             jump = truth["jump_height_m"]
+        flight = truth.get("flight_height_m")
+        extra = f", flight {flight:.3f} m" if flight is not None else ""
         print(
             f"wrote plate.csv, ankle.csv, emg.csv, vibration.csv, truth.json ({a.kind}) into "
-            f"{a.final_out} (jump {jump:.3f} m above standing, flight "
-            f"{truth.get('flight_height_m', float('nan')):.3f} m, activation "
+            f"{a.final_out} (jump {jump:.3f} m above standing{extra}, activation "
             f"{truth['activation_time_s']:.3f} s)"
         )
         return 0
