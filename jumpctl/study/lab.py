@@ -22,6 +22,7 @@ import json
 import math
 from dataclasses import asdict, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import signal
@@ -34,6 +35,9 @@ from jumpctl.model.link import Activation, series_stiffness
 from jumpctl.study.csvdata import write_columns
 from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
 from jumpctl.study.recordings import analyze_emg, analyze_plate, analyze_vibration, ankle_on_clock
+
+if TYPE_CHECKING:
+    from jumpctl.study.sweep import SweepSpec
 
 __all__ = ["render_session", "analyze_session", "VIBRATION_INERTIA_KG_M2"]
 
@@ -71,7 +75,7 @@ def analyze_session(
     vibration: str | Path | None = None,
     vibration_inertia_kg_m2: float = VIBRATION_INERTIA_KG_M2,
     k_ga_N_per_m: float = HumanLink().k_ga_N_per_m,
-    spec=None,
+    spec: SweepSpec | None = None,
     emg_lowpass_Hz: float = 15.0,
     n_stiffness: int = 9,
     n_activation: int = 13,
