@@ -164,3 +164,29 @@ def test_analytic_subject_is_simulated_within_10_percent(analytic_analysis):
     s, _ = analytic_analysis
     rel = s["simulated_jump_height_m"] / s["measured_jump_height_m"] - 1
     assert abs(rel) < 0.10, f"simulated {rel:+.1%} from the measured jump"
+
+
+@pytest.mark.slow
+def test_ankle_without_emg_sweeps_but_does_not_simulate(tmp_path):
+    from jumpctl.study.synthetic import write_analytic_session
+
+    write_analytic_session(tmp_path / "rec", seed=2)
+    s = analyze_session(
+        tmp_path / "rec" / "plate.csv",
+        tmp_path / "rec" / "ankle.csv",
+        None,
+        tmp_path / "out",
+        1.80,
+        n_stiffness=3,
+        n_activation=4,
+        workers=1,
+        progress=False,
+    )
+    assert s["activation_time_s"] is None and s["simulated_jump_height_m"] is None
+    assert s["not_available"]["simulation"] == "needs --emg"
+    assert s["skipped"] == ["subject-specific simulation (needs --emg)"]
+    assert s["optimal_jump_height_m"] is not None and (tmp_path / "out" / "sweep").is_dir()
+    assert s["link_properties_from"].startswith("default")
+    assert not (tmp_path / "out" / "trajectory.npz").exists()
+    header = (tmp_path / "out" / "measured.csv").read_text().splitlines()[0]
+    assert header == "time_s,com_rise_m,com_velocity_mps,ankle_z_m,y_ta_m"
