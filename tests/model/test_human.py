@@ -77,3 +77,18 @@ def test_activation_constructors():
     assert Activation.at_knee_angle(1.0) == Activation(time_s=None, knee_angle_rad=1.0)
     with pytest.raises(ParameterError, match="activation_time_s"):
         Activation.at_time(-1.0)
+
+
+@pytest.mark.parametrize("subj", [HumanSubject(), HumanSubject(1.65, 58.0, "female")])
+def test_standing_com_of_the_urdf_is_055_to_057_of_stature(tmp_path, subj):
+    """Pinocchio's COM of the written URDF, upright with the foot flat, against the
+    anthropometry's own sum and the 0.55-0.57 H of a standing adult (Winter 2009)."""
+    import pinocchio as pin
+
+    from jumpctl.model.anthropometry import standing_com_height_m
+
+    leg = LegModel(write_human_urdf(tmp_path, subj))
+    air = leg.models[Contact.FLIGHT]
+    com = pin.centerOfMass(air, air.createData(), pin.neutral(air))
+    assert com[2] == pytest.approx(standing_com_height_m(subj.height_m, subj.mass_kg, subj.sex))
+    assert 0.55 <= com[2] / subj.height_m <= 0.57
