@@ -61,7 +61,7 @@ from jumpctl.ocp.phases import (
     add_phase,
     ipopt_options,
 )
-from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, taut_rows, torque_speed_rows
+from jumpctl.ocp.rows import actuator_lines, add_point_box, contact_rows, cop_rows, taut_rows
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS, make_transcription
 
@@ -309,7 +309,6 @@ class JumpOcp:
             L0_var = ca.MX.sym("L0")
             self.L0_index = nlp.add_w(L0_var, 0.0, np.inf)
         lines = actuator_lines(s.actuators)
-        mask, _, _, c0, c1 = lines
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
         L0 = ca.MX(0.0)
@@ -322,7 +321,7 @@ class JumpOcp:
         for p, (transition, phase) in enumerate(programme):
             ph = add_phase(nlp, leg, tr, p, phase, lines, s.max_interval_s)
             self.phases.append(ph)
-            c, n, nb, N, X, U = ph.contact, ph.n, ph.nb, ph.N, ph.X, ph.U
+            c, n, N, X, U = ph.contact, ph.n, ph.N, ph.X, ph.U
             durations.append(ph.T)
             if ph.link and t_before_link is None:
                 t_before_link = sum(durations[:-1], ca.MX(0.0))
@@ -331,38 +330,31 @@ class JumpOcp:
                 nlp.add_g(L0_var - length0, 0.0, 0.0)
             transition.add_rows(nlp, prev, ph)
             tr.add_dynamics(nlp, lib, ph, k, L0)
-            # path rows at nodes 0..N-1 with their interval's torque, and at node N of the
-            # last phase with the last torque (take-off)
+            # path rows at every collocation point (start, middle, end of each interval; the
+            # transcription says where those are), the take-off node's contact rows apart
             last = p == len(programme) - 1
-            Xc, (wr, L, Tn, com, vcom) = tr.node_values(
-                nlp, lib, ph, "nodes" if last else "start", k, L0
-            )
+            Xp, Up, (wr, L, Tn, com, vcom) = tr.path_points(nlp, lib, ph, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
-            rows = contact_rows(fx, fz, mu)
+            ground = contact_rows(fx, fz, mu)
+            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
+                ground += cop_rows(my, fz, span, s.cop_margin_m)
+            G = ca.vertcat(*ground)
+            nlp.add_g(G[:, :-1] if last else G, 0.0, np.inf)
             # trunk within its range (no jack-knife swing), no countermovement (a squat jump)
-            pitch_row = ca.DM(leg.trunk_pitch_row[c]).T
-            trunk = pitch_row @ Xc[:n, :]
-            rows += [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
+            trunk = ca.DM(leg.trunk_pitch_row[c]).T @ Xp[:n, :]
+            rows = [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
             if not s.allow_countermovement:
                 rows += [vcom[2, :]]
-            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
-                rows += cop_rows(my, fz, span, s.cop_margin_m)
             if ph.link:
                 rows += taut_rows(L, Tn, L0)
-            G = ca.vertcat(*rows)
-            if last:
-                G = G[:, :-1]  # the take-off node is constrained below
-            nlp.add_g(G, 0.0, np.inf)
-            if ph.link and last:  # taut at take-off as well
-                nlp.add_g(ca.vertcat(*taut_rows(L[-1], Tn[-1], L0)), 0.0, np.inf)
-            tr.add_interval_rows(nlp, lib, ph, k, L0)
-            for row in torque_speed_rows(X, U, n, nb, mask, c0, c1):
-                nlp.add_g(row, -np.inf, 0.0)
+            nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
+            add_point_box(nlp, leg, ph, Xp, Up, lines)
             if N > 1:
                 obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
             if last:
                 (mom,) = nlp.call(lib.momentum(c), 1, X[:, N])
-                nlp.add_g(fz[-1], 0.0, 0.0)
+                # take-off: no normal force, hence (friction cone) no tangential force
+                nlp.add_g(ca.vertcat(fz[-1], fx[-1]), 0.0, 0.0)
                 nlp.add_g(vcom[0, -1], 0.0, 0.0)
                 nlp.add_g(mom, -s.max_angular_momentum, s.max_angular_momentum)
                 # the joints must be able to stop in flight before their extension limits

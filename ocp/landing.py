@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-from jumpctl.ocp.library import PhaseLibrary, impact_functions
+from jumpctl.ocp.library import PhaseLibrary, heel_z_of_state, impact_functions
 from jumpctl.ocp.phases import (
     FixedStart,
     HeelStrike,
@@ -52,7 +52,7 @@ from jumpctl.ocp.phases import (
     ipopt_options,
 )
 from jumpctl.ocp.replay import PhaseClock, landing_reference, replay_landing
-from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, torque_speed_rows, trunk_pitch
+from jumpctl.ocp.rows import actuator_lines, add_point_box, contact_rows, cop_rows, trunk_pitch
 from jumpctl.ocp.solution import LandingSolution
 from jumpctl.ocp.transcription import HermiteSimpson
 
@@ -199,7 +199,6 @@ class LandingOcp:
         nlp = NlpBuilder()
         _, _, heel_z, effort = impact_functions(lib)
         lines = actuator_lines(s.actuators)
-        mask, _, _, c0, c1 = lines
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
         F_peak = ca.MX.sym("F_peak")
@@ -210,7 +209,7 @@ class LandingOcp:
         for p, (transition, phase) in enumerate(self.programme()):
             ph = add_phase(nlp, leg, tr, p, phase, lines, s.max_interval_s)
             self.phases.append(ph)
-            c, n, nb, N, X, U, A = ph.contact, ph.n, ph.nb, ph.N, ph.X, ph.U, ph.A
+            c, n, N, X, U, A = ph.contact, ph.n, ph.N, ph.X, ph.U, ph.A
             # start, impacts and continuity
             impulse = transition.add_rows(nlp, prev, ph)
             if isinstance(transition, ToeTouchdown):
@@ -219,30 +218,28 @@ class LandingOcp:
                 # the heel force's impulse is the pitch impulse over the heel's lever arm
                 nlp.add_g(F_peak - impulse / (span * s.impact_duration_s), 0.0, np.inf)
             tr.add_dynamics(nlp, lib, ph, 0.0, 0.0)
-            # trunk within its range at every node
-            trunk = trunk_pitch(leg, c, X[:n, :])
+            # path rows at every collocation point (start, middle and end of every interval)
+            Xp, Up, (wr, _, _, _, _) = tr.path_points(nlp, lib, ph, 0.0, 0.0)
+            trunk = trunk_pitch(leg, c, Xp[:n, :])
             nlp.add_g(trunk, s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1])
-            if c == Contact.FLIGHT:
+            add_point_box(nlp, leg, ph, Xp, Up, lines)
+            if c == Contact.FLIGHT:  # the heel above ground, at the nodes and between them
                 (hz,) = nlp.call(heel_z, N + 1, X[:6, :])
                 nlp.add_g(hz, 0.0, np.inf)
+                nlp.add_g(tr.midpoint_call(nlp, lib, ph, heel_z_of_state(lib)), 0.0, np.inf)
                 nlp.add_g(X[1, N], 0.0, 0.0)  # the toe reaches the ground ...
                 nlp.add_g(X[2, N], 0.0, np.inf)  # ... with the heel above it
             else:
-                # stance: ground wrench at both ends of every interval
-                for at in ("start", "end"):
-                    _, (wr, _, _, _, _) = tr.node_values(nlp, lib, ph, at, 0.0, 0.0)
-                    fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
-                    rows = [*contact_rows(fx, fz, mu), F_peak - fz]
-                    if c == Contact.FLAT_FOOT:  # COP inside the foot, with a margin
-                        rows += cop_rows(my, fz, span, s.cop_margin_m)
-                    nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
+                fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
+                rows = [*contact_rows(fx, fz, mu), F_peak - fz]
+                if c == Contact.FLAT_FOOT:  # COP inside the foot, with a margin
+                    rows += cop_rows(my, fz, span, s.cop_margin_m)
+                nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
             if c == Contact.TOE_PIVOT:
                 nlp.add_g(X[0, N], 0.0, 0.0)  # the heel reaches the ground
             if c == Contact.FLAT_FOOT:  # at rest, statically
                 nlp.add_g(X[n:, N], 0.0, 0.0)
                 nlp.add_g(A[2 * n :, N - 1], 0.0, 0.0)
-            for row in torque_speed_rows(X, U, n, nb, mask, c0, c1):
-                nlp.add_g(row, -np.inf, 0.0)
             (e,) = nlp.call(effort, N, U, ph.T / N)
             effort_total = effort_total + ca.sum2(e)
             if N > 1:

@@ -20,7 +20,7 @@ from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.dynamics import joint_stop_deceleration
 from jumpctl.model.leg import Contact, LegModel
 
-__all__ = ["PhaseLibrary", "impact_functions"]
+__all__ = ["PhaseLibrary", "impact_functions", "heel_z_of_state"]
 
 
 class PhaseLibrary:
@@ -244,3 +244,14 @@ def impact_functions(lib: PhaseLibrary):
         return touchdown, heel, heel_z, effort
 
     return lib.cached("impacts", build)
+
+
+def heel_z_of_state(lib: PhaseLibrary) -> ca.Function:
+    """``heel_z(x)``: the heel's height [m] of a flight state x = (q6, v6)."""
+
+    def build():
+        x = ca.SX.sym("x", 12)
+        z = lib.sym[Contact.FLIGHT].frame_position("heel")(x[:6])[2]
+        return ca.Function("heel_z_x", [x], [z], ["x"], ["z"])
+
+    return lib.cached("heel_z_x", build)

@@ -27,6 +27,8 @@ __all__ = [
     "state_bounds",
     "torque_bounds",
     "torque_speed_rows",
+    "torque_speed_point_rows",
+    "add_point_box",
     "contact_rows",
     "cop_rows",
     "taut_rows",
@@ -117,6 +119,45 @@ def torque_speed_rows(X, U, n: int, nb: int, mask, c0, c1) -> list:
             out.append(U[j, :] - c0[j] + c1[j] * wj)
             out.append(-U[j, :] - c0[j] - c1[j] * wj)
     return out
+
+
+def torque_speed_point_rows(Xp, Up, n: int, nb: int, mask, c0, c1) -> list:
+    """The torque–speed line at given points (rows ``≤ 0``).
+
+    Args:
+        Xp: States at the points (2 n × m), e.g. every collocation point of a phase.
+        Up: The torque acting at each point (3 × m) [N·m].
+        n: Coordinates of the contact model.
+        nb: Base coordinates of the contact model.
+        mask: Joints with an actuator.
+        c0: Line offsets [N·m].
+        c1: Line slopes [N·m·s/rad].
+
+    Returns:
+        Rows ``τ − c0 + c1 ω`` and ``−τ − c0 − c1 ω`` per actuated joint.
+    """
+    out = []
+    for j in np.flatnonzero(mask):
+        wj = Xp[n + nb + j, :]
+        out.append(Up[j, :] - c0[j] + c1[j] * wj)
+        out.append(-Up[j, :] - c0[j] - c1[j] * wj)
+    return out
+
+
+def add_point_box(nlp, leg: LegModel, ph, Xp, Up, lines) -> None:
+    """Joint, speed and base limits and the torque–speed line at every path point of a phase.
+
+    The nodes' states are bounded as decision variables (:func:`state_bounds`); this adds the
+    same box for the points between them (the columns ``N:2N`` of ``Xp``, the midpoints of
+    :meth:`~jumpctl.ocp.transcription.HermiteSimpson.path_points`; on the toe that includes
+    the heel above ground, foot pitch ≥ 0) and the torque–speed line at all 3 N points.
+    """
+    mask, _, vmax, c0, c1 = lines
+    N = ph.N
+    lo, hi = state_bounds(leg, ph.contact, vmax)
+    nlp.add_g(Xp[:, N : 2 * N], np.tile(lo, N), np.tile(hi, N))
+    for row in torque_speed_point_rows(Xp, Up, ph.n, ph.nb, mask, c0, c1):
+        nlp.add_g(row, -np.inf, 0.0)
 
 
 def contact_rows(fx, fz, mu: float) -> list:

@@ -183,19 +183,80 @@ class HermiteSimpson:
 
         return lib.cached(("node_a", c, link_on), build)
 
+    def mid_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x0, x1, a, dt, k, L0) -> (xm, wrench, L, T, com, vcom)`` at an interval's midpoint.
+
+        ``xm`` is the cubic Hermite interpolant's midpoint state and the quantities are taken
+        there with the middle acceleration (the collocation point of the midpoint residual).
+        """
+
+        def build():
+            n = lib.leg.models[c].nv
+            x0, x1 = ca.SX.sym("x0", 2 * n), ca.SX.sym("x1", 2 * n)
+            A, dt = ca.SX.sym("a", 3 * n), ca.SX.sym("dt")
+            k, L0 = ca.SX.sym("k"), ca.SX.sym("L0")
+            _, qm, vm = hermite_simpson(
+                x0[:n], x0[n:], x1[:n], x1[n:], A[:n], A[n : 2 * n], A[2 * n :], dt
+            )
+            xm = ca.vertcat(qm, vm)
+            return ca.Function(
+                f"mid_a_{c.name}_{int(link_on)}", [x0, x1, A, dt, k, L0],
+                [xm, *self.node_function(lib, c, link_on)(xm, A[n : 2 * n], k, L0)],
+                ["x0", "x1", "a", "dt", "k", "L0"], ["xm", "wrench", "L", "T", "com", "vcom"],
+            )  # fmt: skip
+
+        return lib.cached(("mid_a", c, link_on), build)
+
+    def path_points(self, nlp, lib, ph, k, L0) -> tuple:
+        """The path quantities at every collocation point: start, middle and end of each interval.
+
+        Returns:
+            (X, U, [wrench, L, T, com, vcom]) with 3 N columns: the N interval starts, the N
+            midpoints, the N ends (the last column is the phase's final node); ``U`` is each
+            point's interval torque. The midpoint states are outputs of recorded calls, so rows
+            affine in them stay within :mod:`jumpctl.ocp.structured`'s contract.
+        """
+        N, n, X, A, U = ph.N, ph.n, ph.X, ph.A, ph.U
+        node = self.node_function(lib, ph.contact, ph.link)
+        ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]),
+                        ca.horzcat(A[:n, :], A[2 * n :, :]), k, L0)  # fmt: skip
+        mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], X[:, 1:], A,
+                       ph.T / N, k, L0)  # fmt: skip
+        Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
+        outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
+        return Xp, ca.horzcat(U, U, U), outs
+
+    def midpoint_call(self, nlp, lib, ph, fn: ca.Function) -> ca.MX:
+        """``fn(x)`` (a function of one state) at every interval's midpoint state (1 row × N)."""
+        c = ph.contact
+
+        def build():
+            n = lib.leg.models[c].nv
+            x0, x1 = ca.SX.sym("x0", 2 * n), ca.SX.sym("x1", 2 * n)
+            A, dt = ca.SX.sym("a", 3 * n), ca.SX.sym("dt")
+            _, qm, vm = hermite_simpson(
+                x0[:n], x0[n:], x1[:n], x1[n:], A[:n], A[n : 2 * n], A[2 * n :], dt
+            )
+            return ca.Function(
+                f"mid_{fn.name()}_{c.name}", [x0, x1, A, dt], [fn(ca.vertcat(qm, vm))],
+                ["x0", "x1", "a", "dt"], ["y"],
+            )  # fmt: skip
+
+        f = lib.cached(("mid_of", fn.name(), c), build)
+        N, X = ph.N, ph.X
+        return nlp.call(f, N, X[:, :N], X[:, 1:], ph.A, ph.T / N)[0]
+
     def add_variables(self, nlp, ph) -> None:
         """The phase's accelerations (unbounded), after its states and torques."""
         ph.A = ca.MX.sym(f"A{ph.index}", 3 * ph.n, ph.N)
         ph.i_A = nlp.add_w(ph.A, np.full(ph.A.numel(), -np.inf), np.full(ph.A.numel(), np.inf))
 
     def add_dynamics(self, nlp, lib, ph, k, L0) -> None:
-        """Defects and residuals (= 0); with the link, taut at every interval's midpoint."""
+        """Defects and residuals (= 0); the taut link is a path row of :meth:`path_points`."""
         fn = self.interval_function(lib, ph.contact, ph.link)
         N, X = ph.N, ph.X
-        eq, taut = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.T / N, k, L0)
+        eq, _ = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.T / N, k, L0)
         nlp.add_g(eq, 0.0, 0.0)
-        if ph.link:
-            nlp.add_g(taut, 0.0, np.inf)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
         """(states, [wrench, L, T, com, vcom]) at the points ``at``, with their accelerations."""
@@ -278,6 +339,51 @@ class MultipleShooting:
             )  # fmt: skip
 
         return lib.cached(("node", c, link_on), build)
+
+    def mid_function(self, lib, c, link_on: bool) -> ca.Function:
+        """``(x, u, dt, k, L0) -> (xm, wrench, L, T, com, vcom)`` after half an interval (RK4)."""
+
+        def build():
+            n, x, u, k, L0, dt = self._syms(lib, c)
+            f = lib.forward(c, link_on, u, k, L0)
+            xm = rk4_step(f, x, 0.5 * dt, self.substeps)
+            return ca.Function(
+                f"mid_{c.name}_{int(link_on)}", [x, u, dt, k, L0],
+                [xm, *self.node_function(lib, c, link_on)(xm, u, k, L0)],
+                ["x", "u", "dt", "k", "L0"], ["xm", "wrench", "L", "T", "com", "vcom"],
+            )  # fmt: skip
+
+        return lib.cached(("mid_u", c, link_on, self.substeps), build)
+
+    def path_points(self, nlp, lib, ph, k, L0) -> tuple:
+        """The path quantities at the start, after half and at the end of every interval.
+
+        Returns:
+            (X, U, [wrench, L, T, com, vcom]) with 3 N columns (starts, halves, ends; the
+            last column is the phase's final node), each under its interval's torque.
+        """
+        N, X, U = ph.N, ph.X, ph.U
+        node = self.node_function(lib, ph.contact, ph.link)
+        ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]), ca.horzcat(U, U), k, L0)
+        mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], U, ph.T / N,
+                       k, L0)  # fmt: skip
+        Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
+        outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
+        return Xp, ca.horzcat(U, U, U), outs
+
+    def midpoint_call(self, nlp, lib, ph, fn: ca.Function) -> ca.MX:
+        """``fn(x)`` (a function of one state) after half of every interval (1 row × N)."""
+        c = ph.contact
+
+        def build():
+            _, x, u, k, L0, dt = self._syms(lib, c)
+            xm = rk4_step(lib.forward(c, False, u, k, L0), x, 0.5 * dt, self.substeps)
+            return ca.Function(
+                f"midu_{fn.name()}_{c.name}", [x, u, dt], [fn(xm)], ["x", "u", "dt"], ["y"]
+            )
+
+        f = lib.cached(("midu_of", fn.name(), c, self.substeps), build)
+        return nlp.call(f, ph.N, ph.X[:, : ph.N], ph.U, ph.T / ph.N)[0]
 
     def midpoint_function(self, lib, c) -> ca.Function:
         """``(x, u, dt, k, L0) -> taut``: the link's L − L0 and tension after half an interval.
