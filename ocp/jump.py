@@ -449,13 +449,16 @@ class JumpOcp:
 
     def _unpack(self, xs: np.ndarray, stats: dict, solve_time: float) -> OcpSolution:
         s = self.s
-        ts, q6s, v6s, taus, phs, cons = [], [], [], [], [], []
+        ts, q6s, v6s, taus, phs, cons, accs = [], [], [], [], [], [], []
         t_start = 0.0
         durations = []
         for p, ph in enumerate(self.phases):
             n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
-            T, X, U, _ = ph.unpack(xs)
+            T, X, U, A = ph.unpack(xs)
             durations.append(T)
+            if A is not None:  # start, middle, end accelerations, padded to air coordinates
+                A3 = A.reshape(N, 3, n)
+                accs += list(np.concatenate([np.zeros((N, 3, 6 - n)), A3], axis=2))
             tn = t_start + np.linspace(0.0, T, N + 1)
             first = 0 if p == 0 else 1
             for i in range(first, N + 1):
@@ -492,4 +495,5 @@ class JumpOcp:
             phase_of_interval=np.array(phs),
             contact_of_node=np.array(cons),
             x=xs,
+            acc=np.array(accs) if accs else None,
         )

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from jumpctl.ocp.checks import TOLERANCES, plan_checks, replay_checks
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
@@ -13,6 +14,8 @@ from jumpctl.model.dynamics import com_state
 from jumpctl.model.leg import Contact, LegModel
 
 __all__ = ["solution_summary", "write_solution"]
+
+_JOINTS = ("ankle", "knee", "hip")
 
 
 def _replay_gap(sol: OcpSolution, replay_arrays: dict) -> float:
@@ -26,53 +29,65 @@ def _replay_gap(sol: OcpSolution, replay_arrays: dict) -> float:
     return worst
 
 
+def _plan_section(leg: LegModel, sol: OcpSolution, dynamics_gap: float) -> dict:
+    """The plan's own quantities: its take-off state, torques, exact work and dense checks."""
+    g = leg.gravity_mps2
+    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+    com, vcom, _, _ = com_state(air, d, sol.q6[-1], sol.v6[-1])
+    com0 = float(com_state(air, d, sol.q6[0], sol.v6[0])[0][2])
+    checks = plan_checks(leg, sol)
+    return {
+        "apex_m": sol.apex_m,
+        "jump_height_m": sol.apex_m - leg.standing_com_height_m,
+        "flight_height_m": float(max(vcom[2], 0.0) ** 2 / (2 * g)),
+        "com_rise_from_start_m": sol.apex_m - com0,
+        "takeoff_time_s": float(sol.t[-1]),
+        "takeoff_com_velocity_mps": [float(vcom[0]), float(vcom[2])],
+        "max_abs_torque_Nm": {n: float(np.abs(sol.tau[:, i]).max()) for i, n in enumerate(_JOINTS)},
+        "positive_work_J": checks.pop("positive_work_J"),
+        "work_integration": "dense plan, the transcription's own interpolation, 32 per interval",
+        "dynamics_gap": dynamics_gap,
+        "checks": checks,
+    }
+
+
 def solution_summary(
     leg: LegModel, sol: OcpSolution, replay, table: list[dict], dynamics_gap: float
 ) -> dict:
-    """``summary.json`` content of a solve (optimum, solver record, replay, multistart spread).
+    """``summary.json`` content of a solve: the replay's keys, a ``plan`` and a ``replay`` section.
 
-    ``model`` is the settings' model kind (:attr:`~jumpctl.ocp.jump.JumpOcpSettings.model`),
-    so a custom robot URDF is labelled a robot.
+    The top-level keys are the contract of ``jumpctl simulate`` and copy the **replay** (the
+    simulated re-run of the plan, which is what ``trajectory.npz`` holds); ``plan`` holds the
+    optimiser's own values (apex of its take-off state, exact work over its intervals, path
+    checks on its dense sample), ``replay`` the replay's with its per-tick checks. ``model`` is
+    the settings' model kind (:attr:`~jumpctl.ocp.jump.JumpOcpSettings.model`), so a custom
+    robot URDF is labelled a robot.
     """
-    g = leg.gravity_mps2
-    standing = leg.standing_com_height_m
     rs = dict(replay.summary)
-    # optimum's own take-off state
-    last = len(sol.t) - 1
-    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    com, vcom, _, _ = com_state(air, d, sol.q6[last], sol.v6[last])
-    dt = np.diff(sol.t)
-    w = sol.v6[:-1, 3:]
-    power = sol.tau * w
-    names = ("ankle", "knee", "hip")
+    mu = sol.settings.friction_coefficient
+    plan = _plan_section(leg, sol, dynamics_gap)
+    plan["positive_work_total_J"] = float(sum(plan["positive_work_J"].values()))
+    rchecks = replay_checks(leg, replay.arrays, mu)
+    rwork = rchecks.pop("positive_work_J")
     succeeded = [r["jump_height_m"] for r in table if r.get("valid", r["success"])]
     s = rs
     s.update(
         {
             "model": sol.settings.model,
-            "source": "optimal control (ocp)",
+            "source": "optimal control (ocp); top-level keys copy the replay section "
+            "(trajectory.npz), the optimiser's own values are under plan",
             "layout": sol.settings.layout,
             "link_enabled": sol.settings.layout != "no_link",
             "stiffness_N_per_m": sol.stiffness_N_per_m,
             "damping_N_s_per_m": sol.settings.damping_N_s_per_m if sol.stiffness_N_per_m else None,
             "activation_time_s": sol.activation_time_s,
             "phase_durations_s": sol.durations_s,
-            "start_posture_deg": dict(zip(names, np.degrees(sol.q6[0, 3:]).tolist(), strict=True)),
+            "start_posture_deg": dict(
+                zip(_JOINTS, np.degrees(sol.q6[0, 3:]).tolist(), strict=True)
+            ),
             "free_squat": sol.settings.free_squat_knee_range_rad is not None,
-            "takeoff_time_s": float(sol.t[-1]),
-            "jump_height_m": sol.apex_m - standing,
-            "flight_height_m": float(max(vcom[2], 0.0) ** 2 / (2 * g)),
-            "com_rise_from_start_m": sol.apex_m
-            - float(com_state(air, d, sol.q6[0], sol.v6[0])[0][2]),
-            "takeoff_com_velocity_mps": [float(vcom[0]), float(vcom[2])],
-            "max_abs_torque_Nm": {
-                n: float(np.abs(sol.tau[:, i]).max()) for i, n in enumerate(names)
-            },
-            "positive_work_J": {
-                n: float(np.sum(np.clip(power[:, i], 0, None) * dt)) for i, n in enumerate(names)
-            },
             "mass_kg": leg.mass_kg,
-            "gravity_mps2": g,
+            "gravity_mps2": leg.gravity_mps2,
             "solver": {
                 "status": sol.status,
                 "optimal": sol.success,
@@ -82,14 +97,20 @@ def solution_summary(
                 "nodes_per_phase": sol.settings.nodes_per_phase,
                 "transcription": TRANSCRIPTIONS[sol.settings.transcription],
             },
+            "plan": plan,
             "replay": {
-                "jump_height_m": replay.summary["jump_height_m"],
-                "relative_difference": (replay.summary["jump_height_m"] - (sol.apex_m - standing))
-                / max(sol.apex_m - standing, 1e-9),
+                "jump_height_m": rs["jump_height_m"],
+                "com_rise_from_start_m": rs["com_rise_from_start_m"],
+                "takeoff_time_s": rs["takeoff_time_s"],
+                "relative_difference": (rs["jump_height_m"] - plan["jump_height_m"])
+                / max(plan["jump_height_m"], 1e-9),
                 "max_state_gap": _replay_gap(sol, replay.arrays),
-                "dynamics_gap": dynamics_gap,
-                "takeoff_time_s": replay.summary["takeoff_time_s"],
+                "positive_work_J": rwork,
+                "positive_work_total_J": float(sum(rwork.values())),
+                "work_integration": "per simulator tick, trapezoid of max(tau omega, 0)",
+                "checks": rchecks,
             },
+            "check_tolerances": {k: float(v) for k, v in TOLERANCES.items()},
             "multistart": table,
             "spread": {
                 "best_jump_height_m": max(succeeded) if succeeded else None,
@@ -99,7 +120,6 @@ def solution_summary(
             },
         }
     )
-    s["positive_work_total_J"] = float(sum(s["positive_work_J"].values()))
     return s
 
 

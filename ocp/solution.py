@@ -51,6 +51,8 @@ class OcpSolution(SolverRecord):
         phase_of_interval: Phase index of every interval.
         contact_of_node: Contact code of every node.
         x: Raw decision vector (for warm starts).
+        acc: Hermite–Simpson accelerations of every interval at its start, middle and end,
+            (n_intervals × 3 × 6) in air coordinates [m/s², rad/s²] (None for shooting).
     """
 
     apex_m: float
@@ -64,6 +66,7 @@ class OcpSolution(SolverRecord):
     phase_of_interval: np.ndarray
     contact_of_node: np.ndarray
     x: np.ndarray
+    acc: np.ndarray | None = None
 
 
 @dataclass

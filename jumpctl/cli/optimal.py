@@ -137,6 +137,7 @@ def add_parsers(sub) -> None:
 
 
 def _solve(a: argparse.Namespace) -> int:
+    from jumpctl.ocp.checks import violation_text
     from jumpctl.ocp.multistart import OcpError, solve_jump
     from jumpctl.ocp.presets import jump_setup
     from jumpctl.ocp.replay import dynamics_gaps, replay
@@ -192,18 +193,22 @@ def _solve(a: argparse.Namespace) -> int:
         print(f"jumpctl: error: {failed} (saved to {a.out}, marked not optimal)", file=sys.stderr)
         return 1
     s = summary
+    plan, rp = s["plan"], s["replay"]
     print(
-        f"optimal jump height {s['jump_height_m']:.4f} m ({s['layout']}"
+        f"optimal jump height {plan['jump_height_m']:.4f} m (plan, {s['layout']}"
         + (
             f", k={s['stiffness_N_per_m']:.0f} N/m at t={s['activation_time_s']:.3f} s"
             if s["link_enabled"]
             else ""
         )
-        + f"), replay {s['replay']['jump_height_m']:.4f} m, {s['solver']['status']} in "
+        + f"), replay {rp['jump_height_m']:.4f} m, {s['solver']['status']} in "
         f"{s['solver']['iterations']} iterations; spread over {s['spread']['starts']} starts "
         f"{s['spread']['worst_jump_height_m']:.4f}..{s['spread']['best_jump_height_m']:.4f} m "
         f"-> {a.out}"
     )
+    if rp["checks"]["violated"]:
+        text = violation_text(rp["checks"], base.friction_coefficient)
+        print(f"jumpctl: warning: the replay violates {text}", file=sys.stderr)
     return 0
 
 

@@ -228,3 +228,96 @@ def test_free_squat_start_is_a_posture_the_motors_hold(leg):
     com = pin.centerOfMass(air, da, sol.q6[0])
     assert float(leg.heel_in_foot[0]) - 1e-9 <= com[0] <= 1e-9
     assert _check_contact_rows(leg, sol) < 2e-2
+
+
+def _collocation_wrenches(leg, ocp, sol):
+    """Ground wrench at the start, middle and end of every interval, by Pinocchio alone.
+
+    The NLP's accelerations are not used: each point's acceleration is ``pin.aba`` under the
+    interval's torque, the midpoint state is the cubic Hermite interpolant of the two nodes
+    with those end accelerations (the transcription's own interpolation), and the wrench is
+    the air model's root rows of ``pin.rnea``. No link (the fixture is the conventional robot).
+    """
+    air, d_air = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+    out = []
+    for ph in ocp.phases:
+        c, nb = ph.contact, ph.nb
+        m, d = leg.models[c], leg.datas[c]
+        T, X, U, _ = ph.unpack(sol.x)
+        n, dt = ph.n, T / ph.N
+        for i in range(ph.N):
+            tau = np.concatenate([np.zeros(nb), U[i]])
+            q0, v0, q1, v1 = X[i, :n], X[i, n:], X[i + 1, :n], X[i + 1, n:]
+            a0, a1 = pin.aba(m, d, q0, v0, tau), pin.aba(m, d, q1, v1, tau)
+            qm = 0.5 * (q0 + q1) + dt / 8 * (v0 - v1)
+            vm = 0.5 * (v0 + v1) + dt / 8 * (a0 - a1)
+            am = pin.aba(m, d, qm, vm, tau)
+            for where, q, v, a in (("start", q0, v0, a0), ("mid", qm, vm, am), ("end", q1, v1, a1)):
+                pad = np.zeros(3 - nb)
+                w = pin.rnea(air, d_air, *(np.concatenate([pad, x]) for x in (q, v, a)))[:3]
+                out.append((c, where, *w))
+    return out
+
+
+def test_contact_rows_hold_at_every_collocation_point(leg, small_solution):
+    """Friction cone, Fz ≥ 0 and COP at the middle and end of every interval, not only the start.
+
+    With the contact rows at the interval starts only, |Fx|/Fz reached 1.6 at the midpoints
+    of this very problem (μ = 0.8); the tolerance is 1e-4 body weights, the scale of IPOPT's
+    constraint tolerance on these rows.
+    """
+    ocp, sol, _ = small_solution
+    s = sol.settings
+    mu, tol = s.friction_coefficient, 1e-4 * leg.mass_kg * leg.gravity_mps2
+    span = -float(leg.heel_in_foot[0])
+    points = _collocation_wrenches(leg, ocp, sol)
+    assert {p[1] for p in points} == {"start", "mid", "end"}
+    for c, _where, fx, fz, my in points[:-1]:  # the last is the take-off: checked below
+        assert fz >= -tol
+        assert abs(fx) <= mu * fz + tol
+        if c == Contact.FLAT_FOOT:
+            assert s.cop_margin_m * fz - tol <= my <= (span - s.cop_margin_m) * fz + tol
+    _, _, fx, fz, _ = points[-1]
+    assert abs(fz) < tol and abs(fx) < tol  # take-off: no normal, hence no tangential force
+
+
+def _reintegrated_positive_work(leg, sol, samples: int = 200):
+    """∫ max(τ ω, 0) dt per motor from scipy DOP853 on pin.aba, interval by interval."""
+    from scipy.integrate import solve_ivp
+
+    work = np.zeros(3)
+    for i, tau in enumerate(sol.tau):
+        c = sol.settings.phases[int(sol.phase_of_interval[i])][0]
+        m, d, nb = leg.models[c], leg.datas[c], leg.n_base(c)
+        n = m.nv
+        gen = np.concatenate([np.zeros(nb), tau])
+
+        def rhs(_t, x, m=m, d=d, n=n, gen=gen):
+            return np.concatenate([x[n:], pin.aba(m, d, x[:n], x[n:], gen)])
+
+        x0 = np.concatenate([sol.q6[i, 3 - nb :], sol.v6[i, 3 - nb :]])
+        t0, t1 = sol.t[i], sol.t[i + 1]
+        r = solve_ivp(rhs, (t0, t1), x0, method="DOP853", rtol=1e-10, atol=1e-12,
+                      dense_output=True)  # fmt: skip
+        ts = np.linspace(t0, t1, samples + 1)
+        omega = r.sol(ts)[n + nb :].T
+        work += np.trapezoid(np.clip(tau * omega, 0.0, None), ts, axis=0)
+    return work
+
+
+def test_plan_positive_work_is_the_reintegrated_work(leg, small_solution):
+    """The summary's plan work against an own DOP853 re-integration of every interval.
+
+    The old summary multiplied each torque by the speed at the start of its interval (16 %
+    low on the default solve); the plan's work now integrates the transcription's own
+    interpolation. They differ by the plan's dynamics gap, well under 1 %.
+    """
+    from jumpctl.ocp.report import solution_summary
+
+    _, sol, _ = small_solution
+    summary = solution_summary(leg, sol, replay(leg, sol), [], dynamics_gaps(leg, sol))
+    plan = summary["plan"]["positive_work_J"]
+    ref = _reintegrated_positive_work(leg, sol)
+    got = np.array([plan[j] for j in ("ankle", "knee", "hip")])
+    assert got == pytest.approx(ref, rel=5e-3, abs=1e-3)
+    assert summary["replay"]["com_rise_from_start_m"] == summary["com_rise_from_start_m"]
