@@ -30,6 +30,7 @@ __all__ = [
     "path_checks",
     "plan_checks",
     "positive_work_J",
+    "quadratic",
     "replay_checks",
     "violation_text",
 ]
@@ -61,11 +62,12 @@ class DensePlan:
         q6, v6, a6: Air-coordinate configurations, velocities, accelerations.
         tau: The interval's torque held at each sample [N·m].
         wrench: Ground (Fx, Fz, My about the toe) [N, N, N·m] by Pinocchio's RNEA.
+        interval: The plan's interval of each sample.
     """
 
-    def __init__(self, t, contact, q6, v6, a6, tau, wrench) -> None:
+    def __init__(self, t, contact, q6, v6, a6, tau, wrench, interval) -> None:
         self.t, self.contact, self.q6, self.v6, self.a6 = t, contact, q6, v6, a6
-        self.tau, self.wrench = tau, wrench
+        self.tau, self.wrench, self.interval = tau, wrench, interval
 
 
 def _hermite(s: np.ndarray, dt: float, y0, dy0, y1, dy1) -> np.ndarray:
@@ -74,6 +76,11 @@ def _hermite(s: np.ndarray, dt: float, y0, dy0, y1, dy1) -> np.ndarray:
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
     return h00 * y0 + h10 * dt * dy0 + h01 * y1 + h11 * dt * dy1
+
+
+def quadratic(s, a0, am, a1):
+    """The quadratic through ``a0``, ``am``, ``a1`` at fractions 0, ½, 1, at fractions ``s``."""
+    return a0 * (2 * s - 1) * (s - 1) + am * 4 * s * (1 - s) + a1 * s * (2 * s - 1)
 
 
 def dense_plan(leg: LegModel, sol: OcpSolution, per_interval: int = 32) -> DensePlan:
@@ -86,7 +93,7 @@ def dense_plan(leg: LegModel, sol: OcpSolution, per_interval: int = 32) -> Dense
     """
     air, d_air = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
     s = np.linspace(0.0, 1.0, per_interval + 1)
-    ts, cs, qs, vs, as_, taus = [], [], [], [], [], []
+    ts, cs, qs, vs, as_, taus, ivs = [], [], [], [], [], [], []
     for i, iv in enumerate(intervals(leg, sol)):
         nb = leg.n_base(iv.contact)
         dt = iv.t1_s - iv.t0_s
@@ -113,9 +120,10 @@ def dense_plan(leg: LegModel, sol: OcpSolution, per_interval: int = 32) -> Dense
         vs.append(np.hstack([pad, v]))
         as_.append(np.hstack([pad, a]))
         taus.append(np.tile(iv.tau, (len(s), 1)))
-    t, c, q6, v6, a6, tau = (np.concatenate(x) for x in (ts, cs, qs, vs, as_, taus))
+        ivs.append(np.full(len(s), i))
+    t, c, q6, v6, a6, tau, iv_of = (np.concatenate(x) for x in (ts, cs, qs, vs, as_, taus, ivs))
     wrench = np.array([pin.rnea(air, d_air, q6[k], v6[k], a6[k])[:3] for k in range(len(t))])
-    return DensePlan(t, c, q6, v6, a6, tau, wrench)
+    return DensePlan(t, c, q6, v6, a6, tau, wrench, iv_of)
 
 
 def path_checks(

@@ -118,9 +118,13 @@ class JumpOcpSettings:
         transcription: ``"collocation"`` (Hermite–Simpson on inverse dynamics) or ``"shooting"``
             (RK4 on forward dynamics); see the module docstring.
         substeps: RK4 steps per shooting interval (``"shooting"`` only).
-        max_interval_s: Longest interval [s]; bounds every phase to nodes × this, so
-            that one RK4 step stays accurate (the optimiser would otherwise exploit the
-            integration error of long intervals).
+        max_interval_s: Longest interval [s]; if given, bounds every phase to nodes × this
+            (the old guard against long, inaccurate intervals). None (default): the phase
+            durations are bounded by ``phase_duration_bounds_s`` only and the accuracy comes
+            from mesh refinement (:mod:`jumpctl.ocp.mesh`).
+        mesh: Interval fractions per phase (each a tuple summing to 1; see
+            :attr:`jumpctl.ocp.phases.Phase.fractions`); None: ``nodes_per_phase`` uniform
+            intervals in every phase.
         flight_stop_fraction: Fraction of the ideal deceleration (stall torque over the
             joint's apparent inertia in flight) assumed available to stop each joint before its
             extension limit after take-off; the joints brake together, so less than 1.
@@ -154,7 +158,8 @@ class JumpOcpSettings:
     allow_countermovement: bool = False
     transcription: str = "collocation"
     substeps: int = 1
-    max_interval_s: float = 0.01
+    max_interval_s: float | None = None
+    mesh: tuple[tuple[float, ...], ...] | None = None
     flight_stop_fraction: float = 0.5
     torque_rate_weight: float = 1e-5
     max_iter: int = 1000
@@ -200,6 +205,11 @@ class JumpOcpSettings:
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
+        mi = self.max_interval_s
+        if mi is not None and not (math.isfinite(mi) and mi > 0):
+            raise ParameterError("max_interval_s", mi, "must be None or > 0 [s]")
+        if self.mesh is not None and len(self.mesh) != len(self.phases):
+            raise ParameterError("mesh", self.mesh, f"needs {len(self.phases)} phases")
         r = self.free_squat_knee_range_rad
         if r is not None and not (
             len(r) == 2 and all(math.isfinite(x) for x in r) and 0 <= r[0] < r[1]
@@ -285,10 +295,12 @@ class JumpOcp:
             start = FreeSquatStart(s.free_squat_knee_range_rad, self.lib, lines)
         else:
             start = FixedStart(np.concatenate([self.q_squat, np.zeros(3)]))
-        return [
-            (start if p == 0 else Continuity(), Phase(c, N, link_on, s.phase_duration_bounds_s))
-            for p, (c, link_on) in enumerate(s.phases)
-        ]
+        out = []
+        for p, (c, link_on) in enumerate(s.phases):
+            f = s.mesh[p] if s.mesh is not None else None
+            phase = Phase(c, len(f) if f else N, link_on, s.phase_duration_bounds_s, f)
+            out.append((start if p == 0 else Continuity(), phase))
+        return out
 
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
@@ -422,8 +434,8 @@ class JumpOcp:
             x[0] = np.clip(stiffness if stiffness is not None else math.sqrt(lo * hi), lo, hi)
         t_start = 0.0
         for ph, T in zip(self.phases, phase_times, strict=True):
-            n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
-            tn = t_start + np.linspace(0.0, T, N + 1)
+            n, c, nb = ph.n, ph.contact, ph.nb
+            tn = t_start + T * ph.phase.node_fractions
             qn = np.array([np.interp(tn, t, q6[:, 3 - nb + i]) for i in range(n)])
             vn = np.array([np.interp(tn, t, v6[:, 3 - nb + i]) for i in range(n)])
             if nb == 1:
@@ -459,7 +471,7 @@ class JumpOcp:
             if A is not None:  # start, middle, end accelerations, padded to air coordinates
                 A3 = A.reshape(N, 3, n)
                 accs += list(np.concatenate([np.zeros((N, 3, 6 - n)), A3], axis=2))
-            tn = t_start + np.linspace(0.0, T, N + 1)
+            tn = t_start + T * ph.phase.node_fractions
             first = 0 if p == 0 else 1
             for i in range(first, N + 1):
                 q6 = np.zeros(6)

@@ -240,7 +240,7 @@ class LandingOcp:
             if c == Contact.FLAT_FOOT:  # at rest, statically
                 nlp.add_g(X[n:, N], 0.0, 0.0)
                 nlp.add_g(A[2 * n :, N - 1], 0.0, 0.0)
-            (e,) = nlp.call(effort, N, U, ph.T / N)
+            (e,) = nlp.call(effort, N, U, ph.dt)
             effort_total = effort_total + ca.sum2(e)
             if N > 1:
                 reg = reg + ca.sumsqr(U[:, 1:] - U[:, :-1])

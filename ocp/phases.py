@@ -115,12 +115,28 @@ class Phase:
         nodes: Intervals N.
         link: The biarticular link engaged.
         duration_bounds_s: (min, max) duration [s].
+        fractions: Length of each interval as a fraction of the phase's duration (``nodes``
+            values summing to 1); None: a uniform mesh. Mesh refinement
+            (:mod:`jumpctl.ocp.mesh`) splits intervals by editing these.
     """
 
     contact: Contact
     nodes: int
     link: bool = False
     duration_bounds_s: tuple[float, float] = (0.01, 0.4)
+    fractions: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        f = self.fractions
+        if f is not None and (len(f) != self.nodes or abs(sum(f) - 1.0) > 1e-9 or min(f) <= 0):
+            raise ValueError(f"fractions need {self.nodes} positive values summing to 1: {f}")
+
+    @property
+    def node_fractions(self) -> np.ndarray:
+        """Times of the N + 1 nodes as fractions of the phase's duration, 0 … 1."""
+        if self.fractions is None:
+            return np.linspace(0.0, 1.0, self.nodes + 1)
+        return np.concatenate([[0.0], np.cumsum(self.fractions)[:-1], [1.0]])
 
 
 @dataclass
@@ -156,6 +172,13 @@ class PhaseVars:
         """Intervals."""
         return self.phase.nodes
 
+    @property
+    def dt(self) -> ca.MX:
+        """Interval lengths [s]: T / N, or T times the phase's fractions (1 × N, affine in T)."""
+        if self.phase.fractions is None:
+            return self.T / self.N
+        return self.T * ca.DM(self.phase.fractions).T
+
     def unpack(self, xs: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
         """(T, X (N+1 × 2n), U (N × 3), A (N × 3n) or None) of a decision vector."""
         N, n = self.N, self.n
@@ -182,7 +205,7 @@ def add_phase(
     index: int,
     phase: Phase,
     lines,
-    max_interval_s: float,
+    max_interval_s: float | None,
 ) -> PhaseVars:
     """Declare a phase's variables: duration, states, torques, then the transcription's.
 
@@ -193,7 +216,8 @@ def add_phase(
         index: Phase number (names the symbols).
         phase: The phase.
         lines: :func:`jumpctl.ocp.rows.actuator_lines` of the actuators.
-        max_interval_s: Longest interval [s]: the duration is capped at N × this.
+        max_interval_s: Longest interval [s]: the duration is capped at N × this (None: no
+            cap; the duration is bounded by ``phase.duration_bounds_s`` only).
     """
     c, N = phase.contact, phase.nodes
     n, nb = leg.models[c].nv, leg.n_base(c)
@@ -202,7 +226,9 @@ def add_phase(
     X = ca.MX.sym(f"X{index}", 2 * n, N + 1)
     U = ca.MX.sym(f"U{index}", 3, N)
     d_lo, d_hi = phase.duration_bounds_s
-    i_T = nlp.add_w(T, d_lo, min(d_hi, N * max_interval_s))
+    if max_interval_s is not None:
+        d_hi = min(d_hi, N * max_interval_s)
+    i_T = nlp.add_w(T, d_lo, d_hi)
     xlo, xhi = state_bounds(leg, c, vmax)
     i_X = nlp.add_w(X, np.tile(xlo, N + 1), np.tile(xhi, N + 1))
     ulo, uhi = torque_bounds(mask, tau_cap)

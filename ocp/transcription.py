@@ -221,7 +221,7 @@ class HermiteSimpson:
         ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]),
                         ca.horzcat(A[:n, :], A[2 * n :, :]), k, L0)  # fmt: skip
         mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], X[:, 1:], A,
-                       ph.T / N, k, L0)  # fmt: skip
+                       ph.dt, k, L0)  # fmt: skip
         Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
         outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
         return Xp, ca.horzcat(U, U, U), outs
@@ -244,7 +244,7 @@ class HermiteSimpson:
 
         f = lib.cached(("mid_of", fn.name(), c), build)
         N, X = ph.N, ph.X
-        return nlp.call(f, N, X[:, :N], X[:, 1:], ph.A, ph.T / N)[0]
+        return nlp.call(f, N, X[:, :N], X[:, 1:], ph.A, ph.dt)[0]
 
     def add_variables(self, nlp, ph) -> None:
         """The phase's accelerations (unbounded), after its states and torques."""
@@ -255,7 +255,7 @@ class HermiteSimpson:
         """Defects and residuals (= 0); the taut link is a path row of :meth:`path_points`."""
         fn = self.interval_function(lib, ph.contact, ph.link)
         N, X = ph.N, ph.X
-        eq, _ = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.T / N, k, L0)
+        eq, _ = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.dt, k, L0)
         nlp.add_g(eq, 0.0, 0.0)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
@@ -365,7 +365,7 @@ class MultipleShooting:
         N, X, U = ph.N, ph.X, ph.U
         node = self.node_function(lib, ph.contact, ph.link)
         ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]), ca.horzcat(U, U), k, L0)
-        mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], U, ph.T / N,
+        mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], U, ph.dt,
                        k, L0)  # fmt: skip
         Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
         outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
@@ -383,7 +383,7 @@ class MultipleShooting:
             )
 
         f = lib.cached(("midu_of", fn.name(), c, self.substeps), build)
-        return nlp.call(f, ph.N, ph.X[:, : ph.N], ph.U, ph.T / ph.N)[0]
+        return nlp.call(f, ph.N, ph.X[:, : ph.N], ph.U, ph.dt)[0]
 
     def midpoint_function(self, lib, c) -> ca.Function:
         """``(x, u, dt, k, L0) -> taut``: the link's L − L0 and tension after half an interval.
@@ -411,7 +411,7 @@ class MultipleShooting:
         """Continuity of every interval's RK4 end state with the next node (= 0)."""
         fn = self.interval_function(lib, ph.contact, ph.link)
         N, X = ph.N, ph.X
-        (Xn,) = nlp.call(fn, N, X[:, :N], ph.U, ph.T / N, k, L0)
+        (Xn,) = nlp.call(fn, N, X[:, :N], ph.U, ph.dt, k, L0)
         nlp.add_g(Xn - X[:, 1:], 0.0, 0.0)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
@@ -430,7 +430,7 @@ class MultipleShooting:
         """With the link: taut after half of every interval (≥ 0)."""
         if ph.link:
             (M,) = nlp.call(self.midpoint_function(lib, ph.contact), ph.N, ph.X[:, : ph.N],
-                            ph.U, ph.T / ph.N, k, L0)  # fmt: skip
+                            ph.U, ph.dt, k, L0)  # fmt: skip
             nlp.add_g(M, 0.0, np.inf)
 
     def guess_variables(self, leg, ph, X: np.ndarray, U: np.ndarray) -> None:

@@ -1,0 +1,204 @@
+"""Mesh refinement of an optimal jump: split the intervals where the plan is not accurate.
+
+After a solve every interval's error is estimated twice, with code independent of the NLP:
+
+* the **state gap**: the interval re-integrated with Pinocchio (ABA, :data:`GAP_SUBSTEPS` RK4
+  steps, the link included) from its start node under its torque, compared with its end node
+  (max |Δx|, rad and rad/s mixed as in :func:`jumpctl.ocp.replay.dynamics_gaps`);
+* the **path violation** on a dense sample inside it (:func:`jumpctl.ocp.checks.dense_plan`):
+  the normal force below zero, the tangential force outside the friction cone, the centre of
+  pressure outside heel–toe (in body weights, the COP as the moment excess over the heel-toe
+  span), and any joint past its limit [rad]; the largest of those.
+
+Intervals whose gap or violation exceeds the tolerance are split in two, the previous
+solution is interpolated onto the new mesh (the Hermite–Simpson interpolant: the new node is
+the cubic midpoint state, the torque is held, the accelerations follow the quadratic through
+the interval's three) and the problem is solved again from there. The refinement stops when
+the apex changes by less than :data:`APEX_RTOL` between two rounds **and** every dense-sample
+violation is below the tolerance, or after ``max_refinements`` rounds (then it is reported as
+not converged). This is the h-part of GPOPS-II's hp scheme (Patterson & Rao 2014).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+from jumpctl.ocp.checks import dense_plan, quadratic
+from jumpctl.ocp.jump import JumpOcp
+from jumpctl.ocp.replay import intervals
+from jumpctl.ocp.solution import OcpSolution
+
+from jumpctl.exceptions import ParameterError
+from jumpctl.model.leg import Contact, LegModel
+
+__all__ = ["APEX_RTOL", "GAP_SUBSTEPS", "interval_errors", "refine_jump", "validate_mesh_options"]
+
+#: Relative apex change between two rounds below which the optimum counts as converged.
+APEX_RTOL = 1e-3
+#: RK4 steps per interval of the re-integration that measures the state gap.
+GAP_SUBSTEPS = 40
+
+
+def validate_mesh_options(mesh_tol: float, max_refinements: int) -> None:
+    """Raise :class:`~jumpctl.exceptions.ParameterError` for values that cannot mean a mesh.
+
+    Args:
+        mesh_tol: Error tolerance of an interval (> 0, finite).
+        max_refinements: Refinement rounds after the first solve (integer ≥ 0).
+    """
+    if not (isinstance(mesh_tol, (int, float)) and math.isfinite(mesh_tol) and mesh_tol > 0):
+        raise ParameterError("mesh_tol", mesh_tol, "must be a finite number > 0")
+    if not (isinstance(max_refinements, int) and max_refinements >= 0):
+        raise ParameterError("max_refinements", max_refinements, "must be an integer >= 0")
+
+
+def interval_errors(
+    leg: LegModel, sol: OcpSolution, per_interval: int = 16
+) -> tuple[np.ndarray, np.ndarray]:
+    """(state gap, path violation) of every interval of a jump plan (see the module docstring)."""
+    gaps = []
+    for iv in intervals(leg, sol):
+        h = (iv.t1_s - iv.t0_s) / GAP_SUBSTEPS
+        q, v = iv.plant.rk4(iv.contact, iv.q0, iv.v0, iv.tau, h, GAP_SUBSTEPS)
+        gaps.append(max(np.abs(q - iv.q1).max(), np.abs(v - iv.v1).max()))
+    dp = dense_plan(leg, sol, per_interval)
+    mu, weight = sol.settings.friction_coefficient, leg.mass_kg * leg.gravity_mps2
+    span = -float(leg.heel_in_foot[0])
+    fx, fz, my = dp.wrench.T
+    stance = dp.contact <= int(Contact.TOE_PIVOT)
+    flat = dp.contact == int(Contact.FLAT_FOOT)
+    force = np.maximum.reduce([-fz, np.abs(fx) - mu * fz, np.where(flat, -my, -np.inf),
+                               np.where(flat, my - span * fz, -np.inf)])  # fmt: skip
+    force = np.where(stance, force / weight, 0.0)
+    joints = dp.q6[:, 3:]
+    past = np.maximum(leg.lower_limits_rad - joints, joints - leg.upper_limits_rad).max(axis=1)
+    viol = np.zeros(len(gaps))
+    np.maximum.at(viol, dp.interval, np.maximum(np.maximum(force, past), 0.0))
+    return np.array(gaps), viol
+
+
+def _split(sol: OcpSolution, flags: np.ndarray):
+    """(mesh, t, q6, v6, tau, acc, phase_of_interval) with the flagged intervals halved.
+
+    The new nodes are the Hermite interpolant's midpoints; each half keeps the torque; the
+    accelerations of a half are the quadratic through the interval's three at its start,
+    middle and end.
+    """
+    t, q6, v6, tau, acc, poi = [sol.t[0]], [sol.q6[0]], [sol.v6[0]], [], [], []
+    fractions: list[list[float]] = [[] for _ in sol.durations_s]
+    for i in range(len(sol.tau)):
+        p = int(sol.phase_of_interval[i])
+        dt = sol.t[i + 1] - sol.t[i]
+        parts = [(0.0, 1.0)] if not flags[i] else [(0.0, 0.5), (0.5, 1.0)]
+        a = sol.acc[i] if sol.acc is not None else None
+        for s0, s1 in parts:
+            if s1 < 1.0:
+                q0, w0, q1, w1 = sol.q6[i], sol.v6[i], sol.q6[i + 1], sol.v6[i + 1]
+                qm = 0.5 * (q0 + q1) + dt / 8 * (w0 - w1)
+                vm = 0.5 * (w0 + w1) + dt / 8 * (a[0] - a[2]) if a is not None else 0.5 * (w0 + w1)
+                t.append(sol.t[i] + 0.5 * dt)
+                q6.append(qm)
+                v6.append(vm)
+            else:
+                t.append(sol.t[i + 1])
+                q6.append(sol.q6[i + 1])
+                v6.append(sol.v6[i + 1])
+            tau.append(sol.tau[i])
+            poi.append(p)
+            fractions[p].append((s1 - s0) * dt / sol.durations_s[p])
+            if a is not None:
+                acc.append(np.array([quadratic(x, *a) for x in (s0, 0.5 * (s0 + s1), s1)]))
+    mesh = tuple(tuple(float(x) for x in np.asarray(f) / np.sum(f)) for f in fractions)
+    return mesh, np.array(t), np.array(q6), np.array(v6), np.array(tau), acc, np.array(poi)
+
+
+def _warm_start(ocp: JumpOcp, sol: OcpSolution, split) -> np.ndarray:
+    """The decision vector of ``ocp`` (the new mesh) from the split previous solution."""
+    _, t, q6, v6, tau, acc, poi = split
+    x = np.zeros(ocp.n_w)
+    if ocp.k_var is not None:
+        x[0] = sol.stiffness_N_per_m
+    node = 0  # first node of the phase in the split arrays
+    for p, ph in enumerate(ocp.phases):
+        idx = np.flatnonzero(poi == p)
+        nb, N = ph.nb, ph.N
+        nodes = np.arange(node, node + N + 1)
+        X = np.hstack([q6[nodes, 3 - nb :], v6[nodes, 3 - nb :]]).T
+        U = tau[idx].T
+        A = None
+        if acc:
+            A = np.array([acc[i][:, 3 - nb :].ravel() for i in idx]).T
+        ph.pack(x, sol.durations_s[p], X, U, A)
+        if ph.link and ocp.L0_index is not None and x[ocp.L0_index] == 0.0:
+            x[ocp.L0_index] = float(ocp.lib.length(ph.contact)(X[:, 0]))
+        node += N
+    return np.clip(x, ocp.lbw, ocp.ubw)
+
+
+def _round(sol: OcpSolution, gaps, viol, wall_s: float) -> dict:
+    return {
+        "intervals": len(sol.tau),
+        "apex_m": sol.apex_m,
+        "max_gap": float(gaps.max()),
+        "max_violation": float(viol.max()),
+        "iterations": sol.iterations,
+        "status": sol.status,
+        "time_s": wall_s,
+    }
+
+
+def refine_jump(
+    leg: LegModel,
+    sol: OcpSolution,
+    mesh_tol: float = 1e-3,
+    max_refinements: int = 3,
+    wall_s: float = 0.0,
+) -> tuple[OcpSolution, dict]:
+    """Refine the mesh of a solved jump until its apex and path violations settle.
+
+    Args:
+        leg: Leg model of the plan.
+        sol: A converged plan (its settings give the problem).
+        mesh_tol: Tolerance of an interval's state gap [rad, rad/s] and of its dense-sample
+            path violation [body weights; rad for the joints].
+        max_refinements: Refinement rounds after ``sol`` (0: only measure ``sol``'s errors).
+        wall_s: Time already spent on ``sol`` [s] (written as its round's time).
+
+    Returns:
+        (solution, record): the last round's plan and ``{"rounds": [...], "converged": bool,
+        "apex_change_last_round": float | None, "mesh_tol": ..., "apex_rtol": ...}``; each
+        round has its intervals, apex, largest gap, largest violation, iterations and time.
+    """
+    validate_mesh_options(mesh_tol, max_refinements)
+    gaps, viol = interval_errors(leg, sol)
+    rounds = [_round(sol, gaps, viol, wall_s)]
+    change, converged = None, False
+    for _ in range(max_refinements):
+        t0 = time.perf_counter()
+        flags = (gaps > mesh_tol) | (viol > mesh_tol)
+        if not flags.any():  # already accurate: one uniform split measures the apex change
+            flags[:] = gaps + viol >= np.median(gaps + viol)
+        split = _split(sol, flags)
+        ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0]))
+        new = ocp.solve(_warm_start(ocp, sol, split))
+        if not new.success:
+            rounds.append({**_round(new, gaps, viol, time.perf_counter() - t0), "failed": True})
+            break
+        change = abs(new.apex_m - sol.apex_m) / max(abs(sol.apex_m), 1e-9)
+        sol = new
+        gaps, viol = interval_errors(leg, sol)
+        rounds.append(_round(sol, gaps, viol, time.perf_counter() - t0))
+        if change < APEX_RTOL and viol.max() <= mesh_tol:
+            converged = True
+            break
+    record = {
+        "rounds": rounds,
+        "converged": converged,
+        "apex_change_last_round": change,
+        "mesh_tol": mesh_tol,
+        "apex_rtol": APEX_RTOL,
+    }
+    return sol, record
