@@ -34,10 +34,20 @@ from jumpctl.ocp.solution import OcpSolution
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.leg import Contact, LegModel
 
-__all__ = ["APEX_RTOL", "GAP_SUBSTEPS", "interval_errors", "refine_jump", "validate_mesh_options"]
+__all__ = [
+    "APEX_RTOL",
+    "GAP_SUBSTEPS",
+    "WARM_START_IPOPT",
+    "interval_errors",
+    "refine_jump",
+    "validate_mesh_options",
+]
 
 #: Relative apex change between two rounds below which the optimum counts as converged.
 APEX_RTOL = 1e-3
+#: IPOPT options of the re-solves: the warm start is close to the optimum, so a small initial
+#: barrier parameter and bound push keep IPOPT from first moving away from it.
+WARM_START_IPOPT = {"mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
 #: RK4 steps per interval of the re-integration that measures the state gap.
 GAP_SUBSTEPS = 40
 
@@ -175,14 +185,16 @@ def refine_jump(
     validate_mesh_options(mesh_tol, max_refinements)
     gaps, viol = interval_errors(leg, sol)
     rounds = [_round(sol, gaps, viol, wall_s)]
+    warm = tuple(dict(sol.settings.ipopt_options, **WARM_START_IPOPT).items())
     change, converged = None, False
     for _ in range(max_refinements):
         t0 = time.perf_counter()
         flags = (gaps > mesh_tol) | (viol > mesh_tol)
-        if not flags.any():  # already accurate: one uniform split measures the apex change
-            flags[:] = gaps + viol >= np.median(gaps + viol)
+        if not flags.any():  # already accurate: split the worst quarter to measure the change
+            err = np.maximum(gaps, viol)
+            flags = err >= np.quantile(err, 0.75)
         split = _split(sol, flags)
-        ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0]))
+        ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=warm))
         new = ocp.solve(_warm_start(ocp, sol, split))
         if not new.success:
             rounds.append({**_round(new, gaps, viol, time.perf_counter() - t0), "failed": True})

@@ -95,6 +95,9 @@ def solution_summary(
                 "build_time_s": sol.build_time_s,
                 "solve_time_s": sol.solve_time_s,
                 "nodes_per_phase": sol.settings.nodes_per_phase,
+                "intervals_per_phase": np.bincount(
+                    sol.phase_of_interval, minlength=len(sol.durations_s)
+                ).tolist(),
                 "transcription": TRANSCRIPTIONS[sol.settings.transcription],
             },
             "plan": plan,

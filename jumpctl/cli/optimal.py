@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from pathlib import Path
 
 from jumpctl.cli.common import (
@@ -73,6 +74,22 @@ def add_parsers(sub) -> None:
     )
     o.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit per start")
     o.add_argument(
+        "--mesh-tol",
+        type=float,
+        default=MESH_TOL,
+        help="mesh refinement: split an interval whose Pinocchio re-integration gap [rad, "
+        "rad/s] or dense-sample path violation [body weights; rad] exceeds this "
+        f"(default {MESH_TOL:g})",
+    )
+    o.add_argument(
+        "--max-refinements",
+        type=int,
+        default=MAX_REFINEMENTS,
+        help="refinement rounds of the best start after the multistart (0: none; default "
+        f"{MAX_REFINEMENTS}); stops early when the apex changes < 0.1 %% and no dense "
+        "sample violates a path constraint",
+    )
+    o.add_argument(
         "--free-squat",
         nargs=2,
         type=finite,
@@ -136,13 +153,23 @@ def add_parsers(sub) -> None:
     add_out_flag(la, "runs/land", "result (the whole jump cycle)")
 
 
+#: Default ``--mesh-tol`` and ``--max-refinements`` of ``jumpctl solve``.
+MESH_TOL = 1e-3
+MAX_REFINEMENTS = 3
+
+
 def _solve(a: argparse.Namespace) -> int:
     from jumpctl.ocp.checks import violation_text
+    from jumpctl.ocp.mesh import refine_jump
     from jumpctl.ocp.multistart import OcpError, solve_jump
     from jumpctl.ocp.presets import jump_setup
     from jumpctl.ocp.replay import dynamics_gaps, replay
     from jumpctl.ocp.report import solution_summary, write_solution
 
+    if not (math.isfinite(a.mesh_tol) and a.mesh_tol > 0):
+        raise ParameterError("--mesh-tol", a.mesh_tol, "must be a finite number > 0")
+    if a.max_refinements < 0:
+        raise ParameterError("--max-refinements", a.max_refinements, "must be >= 0")
     human = a.model == "human"
     subject = None
     if human:
@@ -171,7 +198,8 @@ def _solve(a: argparse.Namespace) -> int:
         max_iter=a.max_iter,
     )
     base, layouts, leg = setup.settings, setup.layouts, setup.leg
-    failed = None
+    failed, mesh = None, None
+    t0 = time.perf_counter()
     try:
         sol, table = solve_jump(
             base,
@@ -180,10 +208,15 @@ def _solve(a: argparse.Namespace) -> int:
             compiled=a.compile,
             stiffness_guesses=setup.stiffness_guesses_N_per_m,
         )
+        sol, mesh = refine_jump(
+            leg, sol, a.mesh_tol, a.max_refinements, wall_s=time.perf_counter() - t0
+        )
     except OcpError as exc:
         failed, sol, table = exc, exc.solution, []
     rep = replay(leg, sol)
     summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
+    summary["mesh"] = mesh
+    summary["solver"]["total_time_s"] = time.perf_counter() - t0
     write_solution(a.out, summary, rep.arrays, sol)
     if human:
         from jumpctl.io.atomic import atomic_write_text
@@ -202,7 +235,15 @@ def _solve(a: argparse.Namespace) -> int:
             else ""
         )
         + f"), replay {rp['jump_height_m']:.4f} m, {s['solver']['status']} in "
-        f"{s['solver']['iterations']} iterations; spread over {s['spread']['starts']} starts "
+        f"{s['solver']['iterations']} iterations"
+        + (
+            f"; mesh {mesh['rounds'][-1]['intervals']} intervals after "
+            f"{len(mesh['rounds']) - 1} refinements"
+            + ("" if mesh["converged"] else " (not converged)")
+            if mesh
+            else ""
+        )
+        + f"; spread over {s['spread']['starts']} starts "
         f"{s['spread']['worst_jump_height_m']:.4f}..{s['spread']['best_jump_height_m']:.4f} m "
         f"-> {a.out}"
     )

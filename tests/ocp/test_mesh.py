@@ -1,0 +1,46 @@
+"""jumpctl.ocp.mesh: refinement of a solved jump until its apex stops moving."""
+
+import pytest
+from jumpctl.ocp.mesh import APEX_RTOL, interval_errors, refine_jump
+
+from jumpctl.cli.main import main
+
+
+def test_bad_mesh_flags_exit_2_naming_the_flag(tmp_path, capsys):
+    out = tmp_path / "o"
+    for flag, value in (("--mesh-tol", "0"), ("--mesh-tol", "nan"), ("--max-refinements", "-1")):
+        assert main(["solve", flag, value, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "jumpctl: error:" in err and flag in err
+        assert not out.exists()
+
+
+@pytest.mark.slow
+def test_one_more_refinement_round_moves_the_apex_less_than_a_tenth_of_a_percent(
+    leg, small_solution_for_mesh
+):
+    """Refine to convergence, then refine once more: the apex moves by < 0.1 %."""
+    sol, record = refine_jump(leg, small_solution_for_mesh, mesh_tol=1e-3, max_refinements=4)
+    assert record["converged"], record["rounds"]
+    _, viol = interval_errors(leg, sol)
+    assert viol.max() <= 1e-3
+    again, rec2 = refine_jump(leg, sol, mesh_tol=1e-3, max_refinements=1)
+    assert len(rec2["rounds"]) == 2 and not rec2["rounds"][-1].get("failed")
+    assert rec2["rounds"][-1]["intervals"] > rec2["rounds"][0]["intervals"]
+    assert abs(again.apex_m - sol.apex_m) / sol.apex_m < APEX_RTOL
+
+
+@pytest.fixture(scope="module")
+def small_solution_for_mesh(leg):
+    from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
+    from jumpctl.ocp.multistart import initial_guess_times
+
+    from jumpctl.sim.robot import SimulationConfig, simulate
+
+    sim = simulate(SimulationConfig(link=None), leg)
+    s, a = sim.summary, sim.arrays
+    ocp = JumpOcp(leg, JumpOcpSettings(layout="no_link", nodes=15))
+    times = initial_guess_times("no_link", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
+    sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times))
+    assert sol.success
+    return sol
