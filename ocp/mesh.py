@@ -43,6 +43,10 @@ __all__ = [
     "validate_mesh_options",
 ]
 
+#: Default interval tolerance of ``jumpctl solve --mesh-tol`` [rad, rad/s; body weights].
+MESH_TOL = 2e-4
+#: Default refinement rounds of ``jumpctl solve --max-refinements``.
+MAX_REFINEMENTS = 4
 #: Relative apex change between two rounds below which the optimum counts as converged.
 APEX_RTOL = 1e-3
 #: IPOPT options of the re-solves: the warm start is close to the optimum, so a small initial
@@ -163,8 +167,8 @@ def _round(sol: OcpSolution, gaps, viol, wall_s: float) -> dict:
 def refine_jump(
     leg: LegModel,
     sol: OcpSolution,
-    mesh_tol: float = 1e-3,
-    max_refinements: int = 3,
+    mesh_tol: float = MESH_TOL,
+    max_refinements: int = MAX_REFINEMENTS,
     wall_s: float = 0.0,
 ) -> tuple[OcpSolution, dict]:
     """Refine the mesh of a solved jump until its apex and path violations settle.

@@ -12,8 +12,15 @@ with CasADi's own automatic Jacobian and Hessian instead of the assembled ones.
 With ``--compiled`` the NLP is generated as C and compiled (cached on disk by a hash of the
 problem): the first build compiles, later builds load the library.
 
+Then the mesh refinement of ``jumpctl solve`` (:func:`jumpctl.ocp.mesh.refine_jump`) is run
+from that single solve: its rounds (intervals, apex, largest gap and violation, iterations,
+time) and the time to the converged optimum beside the single solve, in the same run. With
+``--multistart`` also the whole default ``jumpctl solve`` pipeline (every layout and guess,
+then the refinement of the best) against the multistart alone.
+
 Usage: python scripts/bench_ocp.py [--repeat 5] [--layout flat] [--nodes 15]
        [--transcription collocation] [--no-reference] [--casadi-derivatives] [--compiled]
+       [--no-refine] [--multistart]
 """
 
 from __future__ import annotations
@@ -25,7 +32,9 @@ from dataclasses import replace
 
 import casadi as ca
 from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
-from jumpctl.ocp.multistart import initial_guess_times
+from jumpctl.ocp.mesh import refine_jump
+from jumpctl.ocp.multistart import initial_guess_times, solve_jump
+from jumpctl.ocp.presets import jump_setup
 from jumpctl.ocp.transcription import TRANSCRIPTIONS
 
 from jumpctl.model.leg import LegModel
@@ -103,6 +112,10 @@ def main(argv: list[str] | None = None) -> int:
         help="also solve with CasADi's automatic derivatives of the whole NLP (reference)",
     )
     ap.add_argument("--compiled", action="store_true", help="benchmark the compiled NLP")
+    ap.add_argument("--no-refine", action="store_true", help="skip the mesh refinement")
+    ap.add_argument(
+        "--multistart", action="store_true", help="also time the whole default jumpctl solve"
+    )
     a = ap.parse_args(argv)
     settings = JumpOcpSettings(layout=a.layout, nodes=a.nodes, transcription=a.transcription)
     leg = LegModel(armature_kg_m2=settings.actuators.armature())
@@ -132,7 +145,54 @@ def main(argv: list[str] | None = None) -> int:
             goal=False,
         )
         print(f"  solve-time ratio reference / default: {auto['solve'] / main_r['solve']:.2f}")
+    if not a.no_refine:
+        _refinement(leg, settings, guess)
+    if a.multistart:
+        _pipeline()
     return 0
+
+
+def _print_rounds(record: dict) -> None:
+    for i, r in enumerate(record["rounds"]):
+        print(
+            f"  round {i}: {r['intervals']} intervals, apex {r['apex_m']:.5f} m, max gap "
+            f"{r['max_gap']:.1e}, max violation {r['max_violation']:.1e}, {r['iterations']} "
+            f"iterations, {r['time_s']:.2f} s"
+        )
+    change = record["apex_change_last_round"]
+    print(
+        f"  converged: {record['converged']} (last apex change "
+        + (f"{100 * change:.3f} %)" if change is not None else "-)")
+    )
+
+
+def _refinement(leg, settings, guess) -> None:
+    """Single solve, then its refinement to a converged mesh, timed in the same run."""
+    arr, times = guess
+    t0 = time.perf_counter()
+    ocp = JumpOcp(leg, settings)
+    sol = ocp.solve(ocp.guess_from_trajectory(arr["t"], arr["q"], arr["v"], arr["tau"], times))
+    single = time.perf_counter() - t0
+    _, record = refine_jump(leg, sol, wall_s=single)
+    total = time.perf_counter() - t0
+    print(f"mesh refinement from the single solve (build + solve {single:.2f} s):")
+    _print_rounds(record)
+    print(f"  time to the converged optimum: {total:.2f} s (single solve {single:.2f} s)")
+
+
+def _pipeline() -> None:
+    """The default ``jumpctl solve``: multistart over every layout, then the refinement."""
+    setup = jump_setup("robot")
+    t0 = time.perf_counter()
+    sol, _ = solve_jump(
+        setup.settings, setup.layouts, stiffness_guesses=setup.stiffness_guesses_N_per_m
+    )
+    multi = time.perf_counter() - t0
+    _, record = refine_jump(setup.leg, sol, wall_s=multi)
+    total = time.perf_counter() - t0
+    print(f"default jumpctl solve pipeline: multistart {multi:.2f} s ({sol.settings.layout} best)")
+    _print_rounds(record)
+    print(f"  multistart + refinement: {total:.2f} s (multistart alone {multi:.2f} s)")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 from jumpctl.ocp.jump import JumpOcpSettings
+from jumpctl.ocp.mesh import MAX_REFINEMENTS, MESH_TOL, refine_jump
 from jumpctl.ocp.multistart import solve_jump
 
 from jumpctl.exceptions import JumpctlError
@@ -44,7 +45,11 @@ def actuators(ankle_Nm: float | None = None, voltage_V: float | None = None):
 
 
 def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -> dict:
-    """Best optimal jump height [m] (NaN if infeasible) and its link settings."""
+    """Best optimal jump height [m] (NaN if infeasible) on a refined mesh, its link settings.
+
+    The best start of the multistart is refined as ``jumpctl solve`` does (its defaults);
+    ``resolution`` is the relative apex change of the last refinement round.
+    """
     base = JumpOcpSettings(actuators=acts, nodes=nodes, stiffness_N_per_m=stiffness)
     if not link:
         layouts = ("no_link",)
@@ -52,9 +57,11 @@ def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -
         layouts = ("no_link", "flat", "toe")  # optional link: may stay idle
     else:
         layouts = ("flat", "toe")
-    standing = LegModel().standing_com_height_m
+    leg = LegModel(armature_kg_m2=acts.armature())
+    standing = leg.standing_com_height_m
     try:
         sol, table = solve_jump(base, layouts)
+        sol, mesh = refine_jump(leg, sol, MESH_TOL, MAX_REFINEMENTS)
     except JumpctlError as exc:
         return {
             "jump_height_m": float("nan"),
@@ -62,9 +69,16 @@ def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -
             "stiffness_N_per_m": None,
             "activation_time_s": None,
             "note": str(exc)[:120],
+            "intervals": None,
+            "resolution": None,
+            "mesh_converged": False,
         }
     return {
         "jump_height_m": sol.apex_m - standing,
+        "intervals": len(sol.tau),
+        # the apex change of the last refinement round: no difference below it is a finding
+        "resolution": mesh["apex_change_last_round"],
+        "mesh_converged": mesh["converged"],
         "layout": sol.settings.layout,
         "stiffness_N_per_m": sol.stiffness_N_per_m,
         "activation_time_s": sol.activation_time_s,
@@ -120,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['jump_height_m']:.4f}",
                 r["layout"],
                 r["stiffness_N_per_m"],
+                r["intervals"],
+                r["resolution"],
                 flush=True,
             )
 

@@ -18,6 +18,7 @@ from jumpctl.cli.common import (
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import write_result
 from jumpctl.ocp.jump import STIFFNESS_BOUNDS_N_PER_M
+from jumpctl.ocp.mesh import MAX_REFINEMENTS, MESH_TOL
 from jumpctl.sim.robot import SimulationConfig, simulate
 
 __all__ = ["COMMANDS", "add_parsers", "run"]
@@ -151,11 +152,6 @@ def add_parsers(sub) -> None:
     add_friction_flag(la)
     la.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit")
     add_out_flag(la, "runs/land", "result (the whole jump cycle)")
-
-
-#: Default ``--mesh-tol`` and ``--max-refinements`` of ``jumpctl solve``.
-MESH_TOL = 1e-3
-MAX_REFINEMENTS = 3
 
 
 def _solve(a: argparse.Namespace) -> int:

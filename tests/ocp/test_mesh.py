@@ -1,7 +1,7 @@
 """jumpctl.ocp.mesh: refinement of a solved jump until its apex stops moving."""
 
 import pytest
-from jumpctl.ocp.mesh import APEX_RTOL, interval_errors, refine_jump
+from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, interval_errors, refine_jump
 
 from jumpctl.cli.main import main
 
@@ -20,11 +20,11 @@ def test_one_more_refinement_round_moves_the_apex_less_than_a_tenth_of_a_percent
     leg, small_solution_for_mesh
 ):
     """Refine to convergence, then refine once more: the apex moves by < 0.1 %."""
-    sol, record = refine_jump(leg, small_solution_for_mesh, mesh_tol=1e-3, max_refinements=4)
+    sol, record = refine_jump(leg, small_solution_for_mesh, mesh_tol=MESH_TOL, max_refinements=6)
     assert record["converged"], record["rounds"]
     _, viol = interval_errors(leg, sol)
-    assert viol.max() <= 1e-3
-    again, rec2 = refine_jump(leg, sol, mesh_tol=1e-3, max_refinements=1)
+    assert viol.max() <= MESH_TOL
+    again, rec2 = refine_jump(leg, sol, mesh_tol=MESH_TOL, max_refinements=1)
     assert len(rec2["rounds"]) == 2 and not rec2["rounds"][-1].get("failed")
     assert rec2["rounds"][-1]["intervals"] > rec2["rounds"][0]["intervals"]
     assert abs(again.apex_m - sol.apex_m) / sol.apex_m < APEX_RTOL
