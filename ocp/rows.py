@@ -113,11 +113,8 @@ def torque_speed_rows(X, U, n: int, nb: int, mask, c0, c1) -> list:
     """
     N = U.shape[1]
     out = []
-    for j in np.flatnonzero(mask):
-        for col in (slice(0, N), slice(1, N + 1)):
-            wj = X[n + nb + j, col]
-            out.append(U[j, :] - c0[j] + c1[j] * wj)
-            out.append(-U[j, :] - c0[j] - c1[j] * wj)
+    for col in (slice(0, N), slice(1, N + 1)):
+        out += torque_speed_point_rows(X[:, col], U, n, nb, mask, c0, c1)
     return out
 
 

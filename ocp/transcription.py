@@ -118,6 +118,18 @@ def collocation_function(
     return ca.Function(name, [x0, x1, a, u, dt, p], [eq], ["x0", "x1", "a", "u", "dt", "p"], ["eq"])
 
 
+def _join_points(ph, ends: list, mid: list) -> tuple:
+    """(X, U, outputs) over the 3 N path points: starts, midpoints, ends of the intervals.
+
+    ``ends`` are the node outputs at the N starts then the N ends; ``mid`` the midpoint state
+    then its outputs.
+    """
+    N, X, U = ph.N, ph.X, ph.U
+    Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
+    outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
+    return Xp, ca.horzcat(U, U, U), outs
+
+
 # ---------------------------------------------------------------------- transcription objects
 # The phase ``ph`` handed to these methods is a :class:`jumpctl.ocp.phases.PhaseVars` (contact,
 # link engaged, n, nb, N, duration T, states X, torques U); ``nlp`` a
@@ -137,11 +149,11 @@ class HermiteSimpson:
     description = TRANSCRIPTIONS["collocation"]
 
     def interval_function(self, lib, c, link_on: bool) -> ca.Function:
-        """``(x0, x1, a, u, dt, k, L0) -> (eq, taut)`` of one interval.
+        """``(x0, x1, a, u, dt, k, L0) -> eq`` of one interval.
 
         ``a`` stacks the start, middle and end accelerations; ``eq`` (= 0) the 2n defects and
-        the 3n RNEA residuals divided by the library's torque scale; ``taut`` (≥ 0) the link's
-        L − L0 and tension at the midpoint (empty without link).
+        the 3n RNEA residuals divided by the library's torque scale (the taut link is a path
+        row of :meth:`path_points`).
         """
 
         def build():
@@ -156,14 +168,9 @@ class HermiteSimpson:
             eq = ca.vertcat(
                 defects, residual(q0, v0, a0), residual(qm, vm, am), residual(q1, v1, a1)
             )
-            if link_on:
-                Lm, Tm, _ = lib.link_terms(c, qm, vm, k, L0)
-                taut = ca.vertcat(Lm - L0, Tm)
-            else:
-                taut = ca.SX.zeros(0)
             return ca.Function(
-                f"colloc_{c.name}_{int(link_on)}", [x0, x1, A, u, dt, k, L0], [eq, taut],
-                ["x0", "x1", "a", "u", "dt", "k", "L0"], ["eq", "taut"],
+                f"colloc_{c.name}_{int(link_on)}", [x0, x1, A, u, dt, k, L0], [eq],
+                ["x0", "x1", "a", "u", "dt", "k", "L0"], ["eq"],
             )  # fmt: skip
 
         return lib.cached(("colloc", c, link_on), build)
@@ -216,15 +223,13 @@ class HermiteSimpson:
             point's interval torque. The midpoint states are outputs of recorded calls, so rows
             affine in them stay within :mod:`jumpctl.ocp.structured`'s contract.
         """
-        N, n, X, A, U = ph.N, ph.n, ph.X, ph.A, ph.U
+        N, n, X, A = ph.N, ph.n, ph.X, ph.A
         node = self.node_function(lib, ph.contact, ph.link)
         ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]),
                         ca.horzcat(A[:n, :], A[2 * n :, :]), k, L0)  # fmt: skip
         mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], X[:, 1:], A,
                        ph.dt, k, L0)  # fmt: skip
-        Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
-        outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
-        return Xp, ca.horzcat(U, U, U), outs
+        return _join_points(ph, ends, mid)
 
     def midpoint_call(self, nlp, lib, ph, fn: ca.Function) -> ca.MX:
         """``fn(x)`` (a function of one state) at every interval's midpoint state (1 row × N)."""
@@ -255,7 +260,7 @@ class HermiteSimpson:
         """Defects and residuals (= 0); the taut link is a path row of :meth:`path_points`."""
         fn = self.interval_function(lib, ph.contact, ph.link)
         N, X = ph.N, ph.X
-        eq, _ = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.dt, k, L0)
+        (eq,) = nlp.call(fn, N, X[:, :N], X[:, 1:], ph.A, ph.U, ph.dt, k, L0)
         nlp.add_g(eq, 0.0, 0.0)
 
     def node_values(self, nlp, lib, ph, at: str, k, L0) -> tuple:
@@ -367,9 +372,7 @@ class MultipleShooting:
         ends = nlp.call(node, 2 * N, ca.horzcat(X[:, :N], X[:, 1:]), ca.horzcat(U, U), k, L0)
         mid = nlp.call(self.mid_function(lib, ph.contact, ph.link), N, X[:, :N], U, ph.dt,
                        k, L0)  # fmt: skip
-        Xp = ca.horzcat(X[:, :N], mid[0], X[:, 1:])
-        outs = [ca.horzcat(e[:, :N], m, e[:, N:]) for e, m in zip(ends, mid[1:], strict=True)]
-        return Xp, ca.horzcat(U, U, U), outs
+        return _join_points(ph, ends, mid)
 
     def midpoint_call(self, nlp, lib, ph, fn: ca.Function) -> ca.MX:
         """``fn(x)`` (a function of one state) after half of every interval (1 row × N)."""

@@ -21,6 +21,7 @@ import argparse
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +87,43 @@ def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -
     }
 
 
+#: The non-physical constraints of the jump problem, each switched off alone (``--costs``).
+MODELLING_CHOICES = {
+    "as modelled (defaults)": {},
+    "trunk range off (-90..90 deg)": {"trunk_pitch_range_rad": (-math.pi / 2, math.pi / 2)},
+    "CoP margin 0 (COP anywhere on the foot)": {"cop_margin_m": 0.0},
+    "free squat (knee 40..110 deg) instead of the fixed squat": {
+        "free_squat_knee_range_rad": (math.radians(40.0), math.radians(110.0))
+    },
+    "angular-momentum bound off": {"max_angular_momentum": 1e3},
+    "countermovement allowed": {"allow_countermovement": True},
+}
+
+
+def modelling_costs(acts, layouts: tuple[str, ...]) -> list[dict]:
+    """The refined optimum with each of :data:`MODELLING_CHOICES` switched off alone."""
+    leg = LegModel(armature_kg_m2=acts.armature())
+    out = []
+    for label, change in MODELLING_CHOICES.items():
+        base = replace(JumpOcpSettings(actuators=acts), **change)
+        try:
+            sol, _ = solve_jump(base, layouts)
+            sol, mesh = refine_jump(leg, sol, MESH_TOL, MAX_REFINEMENTS)
+            row = {
+                "choice": label,
+                "jump_height_m": sol.apex_m - leg.standing_com_height_m,
+                "layout": sol.settings.layout,
+                "intervals": len(sol.tau),
+                "resolution": mesh["apex_change_last_round"],
+                "mesh_converged": mesh["converged"],
+            }
+        except JumpctlError as exc:
+            row = {"choice": label, "jump_height_m": float("nan"), "note": str(exc)[:160]}
+        print("cost", label, layouts, row, flush=True)
+        out.append(row)
+    return out
+
+
 def grid_best(knee_deg, stiffness) -> dict:
     """Best point of a simulate() grid over activation knee angle × stiffness."""
     acts = actuators()
@@ -116,8 +154,22 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("runs/link_study"))
     ap.add_argument("--quick", action="store_true", help="fewer points (smoke test)")
+    ap.add_argument(
+        "--costs",
+        action="store_true",
+        help="only the cost of each modelling choice (default robot; no ankle motor, with "
+        "and without the link)",
+    )
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
+    if a.costs:
+        res = {
+            "default robot, no link": modelling_costs(actuators(), ("no_link",)),
+            "no ankle motor, no link": modelling_costs(actuators(0.0), ("no_link",)),
+            "no ankle motor, link": modelling_costs(actuators(0.0), ("flat", "toe")),
+        }
+        (a.out / "modelling_costs.json").write_text(json.dumps(res, indent=2, default=float))
+        return 0
     ankles = (None, 10.0, 6.0, 3.0, 0.0) if not a.quick else (None, 6.0)
     volts = (48.0, 36.0, 24.0) if not a.quick else (48.0, 24.0)
     ks = (1000.0, 3000.0, 10000.0, 30000.0) if not a.quick else (3000.0, 30000.0)

@@ -108,7 +108,7 @@ def test_collocation_residuals_vanish_at_pinocchio_accelerations(leg, contact, r
         vm = 0.5 * (x0[n:] + x1[n:]) + dt / 8 * (a0 - a1)
         am = plant.acceleration(contact, qm, vm, u)
         assert plant.link_state(contact, qm, vm).tension_N > 0  # the taut branch
-        eq, _ = col(x0, x1, np.concatenate([a0, am, a1]), u, dt, k, L0)
+        eq = col(x0, x1, np.concatenate([a0, am, a1]), u, dt, k, L0)
         res = np.array(eq).ravel()[2 * n :]
         assert np.abs(res).max() < 1e-9
 
