@@ -10,13 +10,19 @@ After a solve every interval's error is estimated twice, with code independent o
   pressure outside heel–toe (in body weights, the COP as the moment excess over the heel-toe
   span), and any joint past its limit [rad]; the largest of those.
 
-Intervals whose gap or violation exceeds the tolerance are split in two, the previous
+Intervals whose gap or violation exceeds the tolerance are split in two (when none does, the
+quarter of the intervals with the largest torque steps: the torque is held over an interval,
+so the control's resolution moves the apex too), the previous
 solution is interpolated onto the new mesh (the Hermite–Simpson interpolant: the new node is
 the cubic midpoint state, the torque is held, the accelerations follow the quadratic through
 the interval's three) and the problem is solved again from there. The refinement stops when
 the apex changes by less than :data:`APEX_RTOL` between two rounds **and** every dense-sample
 violation is below the tolerance, or after ``max_refinements`` rounds (then it is reported as
-not converged). This is the h-part of GPOPS-II's hp scheme (Patterson & Rao 2014).
+not converged). A round whose apex falls by more than :data:`APEX_RTOL` below a round whose
+errors were all within the tolerance found another, lower local optimum (a finer mesh holds
+every torque history of the coarser one): it is recorded
+with ``"kept": false`` and the previous round is the result. This is the h-part of
+GPOPS-II's hp scheme (Patterson & Rao 2014).
 """
 
 from __future__ import annotations
@@ -152,6 +158,18 @@ def _warm_start(ocp: JumpOcp, sol: OcpSolution, split) -> np.ndarray:
     return np.clip(x, ocp.lbw, ocp.ubw)
 
 
+def _torque_steps(sol: OcpSolution) -> np.ndarray:
+    """Largest torque step at either end of every interval, in stall torques (0 … 2)."""
+    cap = np.array(
+        [a.stall_torque_Nm if a else 1.0 for a in sol.settings.actuators.joints.values()]
+    )
+    d = np.abs(np.diff(sol.tau, axis=0)) / cap
+    steps = np.zeros(len(sol.tau))
+    steps[1:] = d.max(axis=1)
+    steps[:-1] = np.maximum(steps[:-1], d.max(axis=1))
+    return steps
+
+
 def _round(sol: OcpSolution, gaps, viol, wall_s: float) -> dict:
     return {
         "intervals": len(sol.tau),
@@ -194,9 +212,9 @@ def refine_jump(
     for _ in range(max_refinements):
         t0 = time.perf_counter()
         flags = (gaps > mesh_tol) | (viol > mesh_tol)
-        if not flags.any():  # already accurate: split the worst quarter to measure the change
-            err = np.maximum(gaps, viol)
-            flags = err >= np.quantile(err, 0.75)
+        if not flags.any():  # the dynamics are resolved: refine the torque steps instead
+            jump = _torque_steps(sol)
+            flags = jump >= np.quantile(jump, 0.75)
         split = _split(sol, flags)
         ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=warm))
         new = ocp.solve(_warm_start(ocp, sol, split))
@@ -204,6 +222,14 @@ def refine_jump(
             rounds.append({**_round(new, gaps, viol, time.perf_counter() - t0), "failed": True})
             break
         change = abs(new.apex_m - sol.apex_m) / max(abs(sol.apex_m), 1e-9)
+        accurate = gaps.max() <= mesh_tol and viol.max() <= mesh_tol
+        if accurate and new.apex_m < sol.apex_m * (1 - APEX_RTOL):
+            # a finer mesh holds every torque history of the coarser one, whose dynamics were
+            # resolved, so a lower optimum is another local optimum: keep the previous round
+            g2, v2 = interval_errors(leg, new)
+            rounds.append({**_round(new, g2, v2, time.perf_counter() - t0), "kept": False})
+            change = None
+            break
         sol = new
         gaps, viol = interval_errors(leg, sol)
         rounds.append(_round(sol, gaps, viol, time.perf_counter() - t0))

@@ -25,9 +25,11 @@ def test_one_more_refinement_round_moves_the_apex_less_than_a_tenth_of_a_percent
     _, viol = interval_errors(leg, sol)
     assert viol.max() <= MESH_TOL
     again, rec2 = refine_jump(leg, sol, mesh_tol=MESH_TOL, max_refinements=1)
-    assert len(rec2["rounds"]) == 2 and not rec2["rounds"][-1].get("failed")
-    assert rec2["rounds"][-1]["intervals"] > rec2["rounds"][0]["intervals"]
-    assert abs(again.apex_m - sol.apex_m) / sol.apex_m < APEX_RTOL
+    last = rec2["rounds"][-1]
+    assert len(rec2["rounds"]) == 2 and not last.get("failed") and last.get("kept", True)
+    assert last["intervals"] > rec2["rounds"][0]["intervals"]
+    assert abs(last["apex_m"] - sol.apex_m) / sol.apex_m < APEX_RTOL
+    assert again.apex_m == last["apex_m"]
 
 
 @pytest.fixture(scope="module")
