@@ -100,11 +100,12 @@ MODELLING_CHOICES = {
 }
 
 
-def modelling_costs(acts, layouts: tuple[str, ...]) -> list[dict]:
-    """The refined optimum with each of :data:`MODELLING_CHOICES` switched off alone."""
+def modelling_costs(acts, layouts: tuple[str, ...], choices=tuple(MODELLING_CHOICES)) -> list:
+    """The refined optimum with each of ``choices`` (:data:`MODELLING_CHOICES`) switched off."""
     leg = LegModel(armature_kg_m2=acts.armature())
     out = []
-    for label, change in MODELLING_CHOICES.items():
+    for label in choices:
+        change = MODELLING_CHOICES[label]
         base = replace(JumpOcpSettings(actuators=acts), **change)
         try:
             sol, _ = solve_jump(base, layouts)
@@ -163,12 +164,23 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.costs:
-        res = {
-            "default robot, no link": modelling_costs(actuators(), ("no_link",)),
-            "no ankle motor, no link": modelling_costs(actuators(0.0), ("no_link",)),
-            "no ankle motor, link": modelling_costs(actuators(0.0), ("flat", "toe")),
-        }
-        (a.out / "modelling_costs.json").write_text(json.dumps(res, indent=2, default=float))
+        # the claim first: which choice makes "no ankle motor: no jump without the link" true
+        no_ankle = (
+            "as modelled (defaults)",
+            "free squat (knee 40..110 deg) instead of the fixed squat",
+            "countermovement allowed",
+            "trunk range off (-90..90 deg)",
+        )
+        default = [c for c in MODELLING_CHOICES if "free squat" not in c and "as mod" not in c]
+        res = {}
+        for key, acts, layouts, choices in (
+            ("no ankle motor, no link", actuators(0.0), ("no_link",), no_ankle),
+            ("no ankle motor, link", actuators(0.0), ("flat", "toe"), no_ankle[:1]),
+            ("default robot, link layouts", actuators(), ("flat", "toe"), no_ankle[:1]),
+            ("default robot, no link", actuators(), ("no_link",), default),
+        ):
+            res[key] = modelling_costs(acts, layouts, choices)
+            (a.out / "modelling_costs.json").write_text(json.dumps(res, indent=2, default=float))
         return 0
     ankles = (None, 10.0, 6.0, 3.0, 0.0) if not a.quick else (None, 6.0)
     volts = (48.0, 36.0, 24.0) if not a.quick else (48.0, 24.0)
