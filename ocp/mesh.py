@@ -19,7 +19,8 @@ the interval's three) and the problem is solved again from there. The refinement
 the apex changes by less than :data:`APEX_RTOL` between two rounds **and** every dense-sample
 violation is below the tolerance, or after ``max_refinements`` rounds (then it is reported as
 not converged). A round whose apex falls by more than :data:`APEX_RTOL` below a round whose
-errors were all within the tolerance found another, lower local optimum (a finer mesh holds
+errors were all within the tolerance, or by more than :data:`BASIN_DROP` below any round,
+found another, lower local optimum (a finer mesh holds
 every torque history of the coarser one): it is recorded
 with ``"kept": false`` and the previous round is the result. This is the h-part of
 GPOPS-II's hp scheme (Patterson & Rao 2014).
@@ -44,6 +45,7 @@ __all__ = [
     "APEX_RTOL",
     "GAP_SUBSTEPS",
     "WARM_START_IPOPT",
+    "BASIN_DROP",
     "interval_errors",
     "refine_jump",
     "validate_mesh_options",
@@ -55,6 +57,10 @@ MESH_TOL = 2e-4
 MAX_REFINEMENTS = 4
 #: Relative apex change between two rounds below which the optimum counts as converged.
 APEX_RTOL = 1e-3
+#: A relative apex drop between rounds beyond which the re-solve is taken for another local
+#: optimum whatever the previous round's errors (gaps of 10⁻⁴…10⁻² moved the apex by < 1 %;
+#: re-solves that left the basin dropped it by 6–16 %).
+BASIN_DROP = 0.01
 #: IPOPT options of the re-solves: the warm start is close to the optimum, so a small initial
 #: barrier parameter and bound push keep IPOPT from first moving away from it.
 WARM_START_IPOPT = {"mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6}
@@ -223,7 +229,8 @@ def refine_jump(
             break
         change = abs(new.apex_m - sol.apex_m) / max(abs(sol.apex_m), 1e-9)
         accurate = gaps.max() <= mesh_tol and viol.max() <= mesh_tol
-        if accurate and new.apex_m < sol.apex_m * (1 - APEX_RTOL):
+        drop = (sol.apex_m - new.apex_m) / max(abs(sol.apex_m), 1e-9)
+        if drop > BASIN_DROP or (accurate and drop > APEX_RTOL):
             # a finer mesh holds every torque history of the coarser one, whose dynamics were
             # resolved, so a lower optimum is another local optimum: keep the previous round
             g2, v2 = interval_errors(leg, new)
