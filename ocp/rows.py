@@ -26,7 +26,6 @@ __all__ = [
     "actuator_lines",
     "state_bounds",
     "torque_bounds",
-    "torque_speed_rows",
     "torque_speed_point_rows",
     "add_point_box",
     "contact_rows",
@@ -93,29 +92,6 @@ def state_bounds(leg: LegModel, contact: Contact, vmax: np.ndarray):
 def torque_bounds(mask: np.ndarray, tau_cap: np.ndarray):
     """Bounds of one interval's torques: ±stall torque [N·m], zero without actuator."""
     return np.where(mask, -tau_cap, 0.0), np.where(mask, tau_cap, 0.0)
-
-
-def torque_speed_rows(X, U, n: int, nb: int, mask, c0, c1) -> list:
-    """The torque–speed line at both ends of every interval (rows ``≤ 0``).
-
-    Args:
-        X: States (2 n × N+1).
-        U: Interval torques (3 × N) [N·m].
-        n: Coordinates of the contact model.
-        nb: Base coordinates of the contact model.
-        mask: Joints with an actuator.
-        c0: Line offsets [N·m].
-        c1: Line slopes [N·m·s/rad].
-
-    Returns:
-        Rows ``τ − c0 + c1 ω`` and ``−τ − c0 − c1 ω``, per actuated joint, first at the
-        intervals' start speeds then at their end speeds.
-    """
-    N = U.shape[1]
-    out = []
-    for col in (slice(0, N), slice(1, N + 1)):
-        out += torque_speed_point_rows(X[:, col], U, n, nb, mask, c0, c1)
-    return out
 
 
 def torque_speed_point_rows(Xp, Up, n: int, nb: int, mask, c0, c1) -> list:
