@@ -61,7 +61,7 @@ from jumpctl.ocp.phases import (
     add_phase,
     ipopt_options,
 )
-from jumpctl.ocp.rows import actuator_lines, contact_rows, cop_rows, taut_rows, torque_speed_rows
+from jumpctl.ocp.rows import actuator_lines, add_point_box, contact_rows, cop_rows, taut_rows
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS, make_transcription
 
@@ -118,9 +118,13 @@ class JumpOcpSettings:
         transcription: ``"collocation"`` (Hermite–Simpson on inverse dynamics) or ``"shooting"``
             (RK4 on forward dynamics); see the module docstring.
         substeps: RK4 steps per shooting interval (``"shooting"`` only).
-        max_interval_s: Longest interval [s]; bounds every phase to nodes × this, so
-            that one RK4 step stays accurate (the optimiser would otherwise exploit the
-            integration error of long intervals).
+        max_interval_s: Longest interval [s]; if given, bounds every phase to nodes × this
+            (the old guard against long, inaccurate intervals). None (default): the phase
+            durations are bounded by ``phase_duration_bounds_s`` only and the accuracy comes
+            from mesh refinement (:mod:`jumpctl.ocp.mesh`).
+        mesh: Interval fractions per phase (each a tuple summing to 1; see
+            :attr:`jumpctl.ocp.phases.Phase.fractions`); None: ``nodes_per_phase`` uniform
+            intervals in every phase.
         flight_stop_fraction: Fraction of the ideal deceleration (stall torque over the
             joint's apparent inertia in flight) assumed available to stop each joint before its
             extension limit after take-off; the joints brake together, so less than 1.
@@ -154,7 +158,8 @@ class JumpOcpSettings:
     allow_countermovement: bool = False
     transcription: str = "collocation"
     substeps: int = 1
-    max_interval_s: float = 0.01
+    max_interval_s: float | None = None
+    mesh: tuple[tuple[float, ...], ...] | None = None
     flight_stop_fraction: float = 0.5
     torque_rate_weight: float = 1e-5
     max_iter: int = 1000
@@ -200,6 +205,11 @@ class JumpOcpSettings:
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ParameterError("max_iter", self.max_iter, "must be an integer >= 1")
+        mi = self.max_interval_s
+        if mi is not None and not (math.isfinite(mi) and mi > 0):
+            raise ParameterError("max_interval_s", mi, "must be None or > 0 [s]")
+        if self.mesh is not None and len(self.mesh) != len(self.phases):
+            raise ParameterError("mesh", self.mesh, f"needs {len(self.phases)} phases")
         r = self.free_squat_knee_range_rad
         if r is not None and not (
             len(r) == 2 and all(math.isfinite(x) for x in r) and 0 <= r[0] < r[1]
@@ -285,10 +295,12 @@ class JumpOcp:
             start = FreeSquatStart(s.free_squat_knee_range_rad, self.lib, lines)
         else:
             start = FixedStart(np.concatenate([self.q_squat, np.zeros(3)]))
-        return [
-            (start if p == 0 else Continuity(), Phase(c, N, link_on, s.phase_duration_bounds_s))
-            for p, (c, link_on) in enumerate(s.phases)
-        ]
+        out = []
+        for p, (c, link_on) in enumerate(s.phases):
+            f = s.mesh[p] if s.mesh is not None else None
+            phase = Phase(c, len(f) if f else N, link_on, s.phase_duration_bounds_s, f)
+            out.append((start if p == 0 else Continuity(), phase))
+        return out
 
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
@@ -309,7 +321,6 @@ class JumpOcp:
             L0_var = ca.MX.sym("L0")
             self.L0_index = nlp.add_w(L0_var, 0.0, np.inf)
         lines = actuator_lines(s.actuators)
-        mask, _, _, c0, c1 = lines
         span = -float(leg.heel_in_foot[0])
         mu = s.friction_coefficient
         L0 = ca.MX(0.0)
@@ -322,7 +333,7 @@ class JumpOcp:
         for p, (transition, phase) in enumerate(programme):
             ph = add_phase(nlp, leg, tr, p, phase, lines, s.max_interval_s)
             self.phases.append(ph)
-            c, n, nb, N, X, U = ph.contact, ph.n, ph.nb, ph.N, ph.X, ph.U
+            c, n, N, X, U = ph.contact, ph.n, ph.N, ph.X, ph.U
             durations.append(ph.T)
             if ph.link and t_before_link is None:
                 t_before_link = sum(durations[:-1], ca.MX(0.0))
@@ -331,38 +342,31 @@ class JumpOcp:
                 nlp.add_g(L0_var - length0, 0.0, 0.0)
             transition.add_rows(nlp, prev, ph)
             tr.add_dynamics(nlp, lib, ph, k, L0)
-            # path rows at nodes 0..N-1 with their interval's torque, and at node N of the
-            # last phase with the last torque (take-off)
+            # path rows at every collocation point (start, middle, end of each interval; the
+            # transcription says where those are), the take-off node's contact rows apart
             last = p == len(programme) - 1
-            Xc, (wr, L, Tn, com, vcom) = tr.node_values(
-                nlp, lib, ph, "nodes" if last else "start", k, L0
-            )
+            Xp, Up, (wr, L, Tn, com, vcom) = tr.path_points(nlp, lib, ph, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
-            rows = contact_rows(fx, fz, mu)
+            ground = contact_rows(fx, fz, mu)
+            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
+                ground += cop_rows(my, fz, span, s.cop_margin_m)
+            G = ca.vertcat(*ground)
+            nlp.add_g(G[:, :-1] if last else G, 0.0, np.inf)
             # trunk within its range (no jack-knife swing), no countermovement (a squat jump)
-            pitch_row = ca.DM(leg.trunk_pitch_row[c]).T
-            trunk = pitch_row @ Xc[:n, :]
-            rows += [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
+            trunk = ca.DM(leg.trunk_pitch_row[c]).T @ Xp[:n, :]
+            rows = [trunk - s.trunk_pitch_range_rad[0], s.trunk_pitch_range_rad[1] - trunk]
             if not s.allow_countermovement:
                 rows += [vcom[2, :]]
-            if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
-                rows += cop_rows(my, fz, span, s.cop_margin_m)
             if ph.link:
                 rows += taut_rows(L, Tn, L0)
-            G = ca.vertcat(*rows)
-            if last:
-                G = G[:, :-1]  # the take-off node is constrained below
-            nlp.add_g(G, 0.0, np.inf)
-            if ph.link and last:  # taut at take-off as well
-                nlp.add_g(ca.vertcat(*taut_rows(L[-1], Tn[-1], L0)), 0.0, np.inf)
-            tr.add_interval_rows(nlp, lib, ph, k, L0)
-            for row in torque_speed_rows(X, U, n, nb, mask, c0, c1):
-                nlp.add_g(row, -np.inf, 0.0)
+            nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
+            add_point_box(nlp, leg, ph, Xp, Up, lines)
             if N > 1:
                 obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
             if last:
                 (mom,) = nlp.call(lib.momentum(c), 1, X[:, N])
-                nlp.add_g(fz[-1], 0.0, 0.0)
+                # take-off: no normal force, hence (friction cone) no tangential force
+                nlp.add_g(ca.vertcat(fz[-1], fx[-1]), 0.0, 0.0)
                 nlp.add_g(vcom[0, -1], 0.0, 0.0)
                 nlp.add_g(mom, -s.max_angular_momentum, s.max_angular_momentum)
                 # the joints must be able to stop in flight before their extension limits
@@ -430,8 +434,8 @@ class JumpOcp:
             x[0] = np.clip(stiffness if stiffness is not None else math.sqrt(lo * hi), lo, hi)
         t_start = 0.0
         for ph, T in zip(self.phases, phase_times, strict=True):
-            n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
-            tn = t_start + np.linspace(0.0, T, N + 1)
+            n, c, nb = ph.n, ph.contact, ph.nb
+            tn = t_start + T * ph.phase.node_fractions
             qn = np.array([np.interp(tn, t, q6[:, 3 - nb + i]) for i in range(n)])
             vn = np.array([np.interp(tn, t, v6[:, 3 - nb + i]) for i in range(n)])
             if nb == 1:
@@ -457,14 +461,17 @@ class JumpOcp:
 
     def _unpack(self, xs: np.ndarray, stats: dict, solve_time: float) -> OcpSolution:
         s = self.s
-        ts, q6s, v6s, taus, phs, cons = [], [], [], [], [], []
+        ts, q6s, v6s, taus, phs, cons, accs = [], [], [], [], [], [], []
         t_start = 0.0
         durations = []
         for p, ph in enumerate(self.phases):
             n, c, N, nb = ph.n, ph.contact, ph.N, ph.nb
-            T, X, U, _ = ph.unpack(xs)
+            T, X, U, A = ph.unpack(xs)
             durations.append(T)
-            tn = t_start + np.linspace(0.0, T, N + 1)
+            if A is not None:  # start, middle, end accelerations, padded to air coordinates
+                A3 = A.reshape(N, 3, n)
+                accs += list(np.concatenate([np.zeros((N, 3, 6 - n)), A3], axis=2))
+            tn = t_start + T * ph.phase.node_fractions
             first = 0 if p == 0 else 1
             for i in range(first, N + 1):
                 q6 = np.zeros(6)
@@ -500,4 +507,5 @@ class JumpOcp:
             phase_of_interval=np.array(phs),
             contact_of_node=np.array(cons),
             x=xs,
+            acc=np.array(accs) if accs else None,
         )

@@ -21,10 +21,12 @@ import argparse
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from jumpctl.ocp.jump import JumpOcpSettings
+from jumpctl.ocp.mesh import MAX_REFINEMENTS, MESH_TOL, refine_jump
 from jumpctl.ocp.multistart import solve_jump
 
 from jumpctl.exceptions import JumpctlError
@@ -44,7 +46,11 @@ def actuators(ankle_Nm: float | None = None, voltage_V: float | None = None):
 
 
 def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -> dict:
-    """Best optimal jump height [m] (NaN if infeasible) and its link settings."""
+    """Best optimal jump height [m] (NaN if infeasible) on a refined mesh, its link settings.
+
+    The best start of the multistart is refined as ``jumpctl solve`` does (its defaults);
+    ``resolution`` is the relative apex change of the last refinement round.
+    """
     base = JumpOcpSettings(actuators=acts, nodes=nodes, stiffness_N_per_m=stiffness)
     if not link:
         layouts = ("no_link",)
@@ -52,9 +58,11 @@ def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -
         layouts = ("no_link", "flat", "toe")  # optional link: may stay idle
     else:
         layouts = ("flat", "toe")
-    standing = LegModel().standing_com_height_m
+    leg = LegModel(armature_kg_m2=acts.armature())
+    standing = leg.standing_com_height_m
     try:
         sol, table = solve_jump(base, layouts)
+        sol, mesh = refine_jump(leg, sol, MESH_TOL, MAX_REFINEMENTS)
     except JumpctlError as exc:
         return {
             "jump_height_m": float("nan"),
@@ -62,14 +70,59 @@ def optimum(acts, link: bool, stiffness: float | None = None, nodes: int = 15) -
             "stiffness_N_per_m": None,
             "activation_time_s": None,
             "note": str(exc)[:120],
+            "intervals": None,
+            "resolution": None,
+            "mesh_converged": False,
         }
     return {
         "jump_height_m": sol.apex_m - standing,
+        "intervals": len(sol.tau),
+        # the apex change of the last refinement round: no difference below it is a finding
+        "resolution": mesh["apex_change_last_round"],
+        "mesh_converged": mesh["converged"],
         "layout": sol.settings.layout,
         "stiffness_N_per_m": sol.stiffness_N_per_m,
         "activation_time_s": sol.activation_time_s,
         "note": "",
     }
+
+
+#: The non-physical constraints of the jump problem, each switched off alone (``--costs``).
+MODELLING_CHOICES = {
+    "as modelled (defaults)": {},
+    "trunk range off (-90..90 deg)": {"trunk_pitch_range_rad": (-math.pi / 2, math.pi / 2)},
+    "CoP margin 0 (COP anywhere on the foot)": {"cop_margin_m": 0.0},
+    "free squat (knee 40..110 deg) instead of the fixed squat": {
+        "free_squat_knee_range_rad": (math.radians(40.0), math.radians(110.0))
+    },
+    "angular-momentum bound off": {"max_angular_momentum": 1e3},
+    "countermovement allowed": {"allow_countermovement": True},
+}
+
+
+def modelling_costs(acts, layouts: tuple[str, ...], choices=tuple(MODELLING_CHOICES)) -> list:
+    """The refined optimum with each of ``choices`` (:data:`MODELLING_CHOICES`) switched off."""
+    leg = LegModel(armature_kg_m2=acts.armature())
+    out = []
+    for label in choices:
+        change = MODELLING_CHOICES[label]
+        base = replace(JumpOcpSettings(actuators=acts), **change)
+        try:
+            sol, _ = solve_jump(base, layouts)
+            sol, mesh = refine_jump(leg, sol, MESH_TOL, MAX_REFINEMENTS)
+            row = {
+                "choice": label,
+                "jump_height_m": sol.apex_m - leg.standing_com_height_m,
+                "layout": sol.settings.layout,
+                "intervals": len(sol.tau),
+                "resolution": mesh["apex_change_last_round"],
+                "mesh_converged": mesh["converged"],
+            }
+        except JumpctlError as exc:
+            row = {"choice": label, "jump_height_m": float("nan"), "note": str(exc)[:160]}
+        print("cost", label, layouts, row, flush=True)
+        out.append(row)
+    return out
 
 
 def grid_best(knee_deg, stiffness) -> dict:
@@ -102,8 +155,33 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("runs/link_study"))
     ap.add_argument("--quick", action="store_true", help="fewer points (smoke test)")
+    ap.add_argument(
+        "--costs",
+        action="store_true",
+        help="only the cost of each modelling choice (default robot; no ankle motor, with "
+        "and without the link)",
+    )
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
+    if a.costs:
+        # the claim first: which choice makes "no ankle motor: no jump without the link" true
+        no_ankle = (
+            "as modelled (defaults)",
+            "free squat (knee 40..110 deg) instead of the fixed squat",
+            "countermovement allowed",
+            "trunk range off (-90..90 deg)",
+        )
+        default = [c for c in MODELLING_CHOICES if "free squat" not in c and "as mod" not in c]
+        res = {}
+        for key, acts, layouts, choices in (
+            ("no ankle motor, no link", actuators(0.0), ("no_link",), no_ankle),
+            ("no ankle motor, link", actuators(0.0), ("flat", "toe"), no_ankle[:1]),
+            ("default robot, link layouts", actuators(), ("flat", "toe"), no_ankle[:1]),
+            ("default robot, no link", actuators(), ("no_link",), default),
+        ):
+            res[key] = modelling_costs(acts, layouts, choices)
+            (a.out / "modelling_costs.json").write_text(json.dumps(res, indent=2, default=float))
+        return 0
     ankles = (None, 10.0, 6.0, 3.0, 0.0) if not a.quick else (None, 6.0)
     volts = (48.0, 36.0, 24.0) if not a.quick else (48.0, 24.0)
     ks = (1000.0, 3000.0, 10000.0, 30000.0) if not a.quick else (3000.0, 30000.0)
@@ -120,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['jump_height_m']:.4f}",
                 r["layout"],
                 r["stiffness_N_per_m"],
+                r["intervals"],
+                r["resolution"],
                 flush=True,
             )
 
