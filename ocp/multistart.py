@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -24,6 +24,7 @@ from jumpctl.ocp.solution import OcpSolution
 from jumpctl.exceptions import OcpError, ParameterError
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.posture import squat_posture
+from jumpctl.parallel import process_pool
 from jumpctl.sim.robot import SimulationConfig, simulate
 
 __all__ = [
@@ -205,7 +206,7 @@ def solve_jump(
     own = executor is None
     if own:
         n = workers or os.cpu_count() or 1
-        executor = ProcessPoolExecutor(max_workers=min(n, len(layouts)))
+        executor = process_pool(min(n, len(layouts)))  # workers die with this process
     try:
         futures = [
             executor.submit(
@@ -214,9 +215,12 @@ def solve_jump(
             for lay in layouts
         ]
         sols = [sol for f in futures for sol in f.result()]
-    finally:
+    except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
-            executor.shutdown()
+            executor.shutdown(wait=False, cancel_futures=True)  # workers die with us
+        raise
+    if own:
+        executor.shutdown()
     standing = leg.standing_com_height_m
     table = [
         {

@@ -1,9 +1,8 @@
 """jumpctl.ocp.mesh: refinement of a solved jump until its apex stops moving."""
 
 import pytest
-from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, interval_errors, refine_jump
-
 from jumpctl.cli.main import main
+from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, interval_errors, refine_jump
 
 
 def test_bad_mesh_flags_exit_2_naming_the_flag(tmp_path, capsys):
