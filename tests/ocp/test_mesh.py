@@ -1,8 +1,9 @@
 """jumpctl.ocp.mesh: refinement of a solved jump until its apex stops moving."""
 
 import pytest
-from jumpctl.cli.main import main
 from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, interval_errors, refine_jump
+
+from jumpctl.cli.app import main
 
 
 def test_bad_mesh_flags_exit_2_naming_the_flag(tmp_path, capsys):

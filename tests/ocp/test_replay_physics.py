@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from jumpctl.cli.main import main
 
+from jumpctl.cli.app import main
 from jumpctl.io.results import load_result
 from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.leg import Contact, LegModel
