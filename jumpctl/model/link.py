@@ -25,7 +25,15 @@ import pinocchio as pin
 
 from jumpctl.exceptions import ParameterError
 
-__all__ = ["Activation", "LinkParams", "LinkState", "link_state", "series_stiffness"]
+__all__ = [
+    "Activation",
+    "LinkGeometry",
+    "LinkParams",
+    "LinkState",
+    "link_state",
+    "link_tension_N",
+    "series_stiffness",
+]
 
 
 @dataclass(frozen=True)
@@ -66,8 +74,8 @@ class LinkState:
         tension_N: T ≥ 0 [N].
         length_jacobian: ∂L/∂q (row, size nv).
         generalized_force: Q = −T ∂L/∂q (size nv) [N·m or N].
-        b_world: Position of B in the world (3-D) [m].
-        c_world: Position of C in the world (3-D) [m].
+        b_world: Position of B in the world (3-D) [m] (None from :class:`LinkGeometry`).
+        c_world: Position of C in the world (3-D) [m] (None from :class:`LinkGeometry`).
     """
 
     length_m: float
@@ -75,8 +83,21 @@ class LinkState:
     tension_N: float
     length_jacobian: np.ndarray
     generalized_force: np.ndarray
-    b_world: np.ndarray
-    c_world: np.ndarray
+    b_world: np.ndarray | None = None
+    c_world: np.ndarray | None = None
+
+
+def link_tension_N(
+    params: LinkParams | None, rest_length_m: float | None, length_m: float, rate_m_per_s: float
+) -> float:
+    """Tension T ≥ 0 of eq. (1) [N] (0 when disabled, not engaged or slack)."""
+    if params is None or rest_length_m is None or not length_m > rest_length_m:
+        return 0.0
+    return max(
+        0.0,
+        params.stiffness_N_per_m * (length_m - rest_length_m)
+        + params.damping_N_s_per_m * rate_m_per_s,
+    )
 
 
 def link_state(
@@ -112,13 +133,107 @@ def link_state(
     u = d / length
     dL = u @ (Jc - Jb)
     rate = float(dL @ v)
-    tension = 0.0
-    if params is not None and rest_length_m is not None and length > rest_length_m:
-        tension = max(
-            0.0,
-            params.stiffness_N_per_m * (length - rest_length_m) + params.damping_N_s_per_m * rate,
-        )
+    tension = link_tension_N(params, rest_length_m, length, rate)
     return LinkState(length, rate, tension, dL, -tension * dL, b, c)
+
+
+def _y_angle(rotation: np.ndarray) -> float | None:
+    """Angle of a rotation about +y [rad], or None if it is not one."""
+    r = np.asarray(rotation)
+    if abs(r[1, 1] - 1.0) > 1e-12 or np.abs(r[1, [0, 2]]).max() > 1e-12:
+        return None
+    return math.atan2(r[0, 2], r[0, 0])
+
+
+class LinkGeometry:
+    """|BC|, L̇ and ∂L/∂q in closed form on a planar chain of revolute joints about ±y.
+
+    The joints between B's body and C's body (ankle and knee) are walked once at construction
+    from the model's joint and frame placements; an evaluation is then a few scalar operations
+    instead of Pinocchio's kinematics, Jacobians and frame look-ups. Use :meth:`of`, which
+    returns None for a chain it cannot represent (the caller then uses :func:`link_state`).
+    ``∂L/∂q`` is nonzero only on the chain's joints ``v_indices``. Tested against
+    :func:`link_state` at random states.
+    """
+
+    def __init__(self, steps: list, b_xyz: np.ndarray, c_xyz: np.ndarray, nv: int) -> None:
+        # steps: per joint from B's side (idx_q, idx_v, axis sign, placement angle, x, z)
+        self.steps = steps
+        self.v_indices = tuple(st[1] for st in steps)
+        self.nv = nv
+        self._b = (float(b_xyz[0]), float(b_xyz[2]))
+        self._c = (float(c_xyz[0]), float(c_xyz[2]))
+        self._dy = float(c_xyz[1] - b_xyz[1])
+
+    @classmethod
+    def of(cls, model: pin.Model, frame_b: int, frame_c: int) -> LinkGeometry | None:
+        """The closed form for insertions B and C of ``model``, or None if not planar."""
+        fb, fc = model.frames[frame_b], model.frames[frame_c]
+        chain, j = [], fc.parentJoint
+        while j != fb.parentJoint:
+            if j == 0:
+                return None  # B's body is not an ancestor of C's
+            chain.append(j)
+            j = model.parents[j]
+        steps, dy = [], 0.0
+        for j in reversed(chain):
+            jm = model.joints[j]
+            name = jm.shortname()
+            if name == "JointModelRY":
+                sign = 1.0
+            elif name == "JointModelRevoluteUnaligned":
+                axis = np.asarray(jm.extract().axis, float)
+                if np.abs(axis[[0, 2]]).max() > 1e-12 or abs(abs(axis[1]) - 1.0) > 1e-12:
+                    return None
+                sign = float(np.sign(axis[1]))
+            else:
+                return None
+            place = model.jointPlacements[j]
+            phi = _y_angle(place.rotation)
+            if phi is None:
+                return None
+            t = place.translation
+            dy += float(t[1])
+            steps.append((jm.idx_q, jm.idx_v, sign, phi, float(t[0]), float(t[2])))
+        if _y_angle(fb.placement.rotation) is None or _y_angle(fc.placement.rotation) is None:
+            return None
+        c = fc.placement.translation.copy()
+        c[1] += dy
+        return cls(steps, fb.placement.translation.copy(), c, model.nv)
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, list[float]]:
+        """(L [m], L̇ [m/s], ∂L/∂q on ``v_indices``) at (q, v)."""
+        ox, oz, th = 0.0, 0.0, 0.0
+        origins = []
+        for iq, _, sign, phi, tx, tz in self.steps:
+            ct, st = math.cos(th), math.sin(th)
+            ox, oz = ox + ct * tx + st * tz, oz - st * tx + ct * tz
+            origins.append((ox, oz, sign))
+            th += phi + sign * float(q[iq])
+        ct, st = math.cos(th), math.sin(th)
+        cx_, cz_ = self._c
+        cx, cz = ox + ct * cx_ + st * cz_, oz - st * cx_ + ct * cz_
+        dx, dz, dy = cx - self._b[0], cz - self._b[1], self._dy
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        grads = [s * (dx * (cz - jz) - dz * (cx - jx)) / length for jx, jz, s in origins]
+        rate = 0.0
+        for g, (_, iv, *_) in zip(grads, self.steps, strict=True):
+            rate += g * float(v[iv])
+        return length, rate, grads
+
+    def state(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        params: LinkParams | None,
+        rest_length_m: float | None,
+    ) -> LinkState:
+        """The :class:`LinkState` at (q, v) (without the world positions of B and C)."""
+        length, rate, grads = self.evaluate(q, v)
+        tension = link_tension_N(params, rest_length_m, length, rate)
+        dL = np.zeros(self.nv)
+        dL[list(self.v_indices)] = grads
+        return LinkState(length, rate, tension, dL, -tension * dL)
 
 
 @dataclass(frozen=True)

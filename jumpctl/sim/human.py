@@ -44,7 +44,7 @@ from jumpctl.sim.human_start import (
     start_posture,
 )
 from jumpctl.sim.hybrid import Flow, HybridState, Log, Scenario, Step
-from jumpctl.sim.plant import Plant, rk4_steps
+from jumpctl.sim.plant import Plant
 from jumpctl.sim.robot import LOG_KEYS, SimulationResult
 from jumpctl.sim.summary import (
     ballistic_flight,
@@ -137,9 +137,24 @@ class _HumanPlant(Plant):
         Q += tau
         return pin.aba(self.leg.models[contact], self.leg.datas[contact], q, v, Q).copy()
 
-    def rk4(self, contact: Contact, q, v, tau, h: float, n: int):
-        """Integrate RK4 steps (n of size h) with a constant generalised control force."""
-        return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau), q, v, h, n)
+    def derivative(self, contact: Contact, tau):
+        """ẋ of the stacked state with the generalised control force ``tau`` (size nv) held."""
+        model, data = self.leg.models[contact], self.leg.datas[contact]
+        nv, nb, passive = model.nv, self.leg.n_base(contact), self.passive
+        aba, add = pin.aba, self.add_link_force
+
+        def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+            q, v = x[:nv], x[nv:]
+            f = np.zeros(nv)
+            add(contact, q, v, f)
+            if passive:
+                f[nb:] += passive_moments(q[nb:])
+            f += tau
+            out[:nv] = v
+            out[nv:] = aba(model, data, q, v, f)
+            return out
+
+        return xdot
 
 
 _KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")

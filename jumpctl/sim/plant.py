@@ -3,6 +3,12 @@
 The motor torques are held constant over a control period (zero-order hold); the biarticular
 link's force is part of the plant and is re-evaluated at every RK4 stage. All coordinates are
 Euclidean (prismatic and revolute joints), so RK4 applies to (q, q̇) as is.
+
+Speed: the link is evaluated in closed form (:class:`~jumpctl.model.link.LinkGeometry`, a few
+scalar operations instead of Pinocchio's kinematics and Jacobians), the held torques are
+placed on the joint DOFs once per period, and RK4 works on the stacked state x = (q, q̇) with
+the same operations in the same order as the textbook form (the results are those of that
+form to the last bit).
 """
 
 from __future__ import annotations
@@ -11,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import LinkParams, link_state
+from jumpctl.model.link import LinkGeometry, LinkParams, LinkState, link_state, link_tension_N
 
-__all__ = ["Plant", "rk4_steps"]
+__all__ = ["Plant", "rk4_steps", "rk4_stacked"]
 
 
 class Plant:
@@ -28,9 +34,15 @@ class Plant:
         self.leg = leg
         self.link = link
         self.rest_length_m: float | None = None  # None: link not engaged
+        self._geometry: dict[Contact, LinkGeometry | None] = {}
+        for c, fr in leg.frames.items():
+            self._geometry[c] = LinkGeometry.of(leg.models[c], fr.insertion_b, fr.insertion_c)
 
-    def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray):
+    def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray) -> LinkState:
         """Link state at (q, v) in ``contact`` coordinates (zero force when not engaged)."""
+        geo = self._geometry[contact]
+        if geo is not None:
+            return geo.state(q, v, self.link, self.rest_length_m)
         fr = self.leg.frames[contact]
         return link_state(
             self.leg.models[contact],
@@ -43,13 +55,26 @@ class Plant:
             self.rest_length_m,
         )
 
+    def add_link_force(self, contact: Contact, q, v, f: np.ndarray) -> None:
+        """Add the link's generalised force at (q, v) to ``f`` in place (nothing if slack)."""
+        if self.rest_length_m is None or self.link is None:
+            return
+        geo = self._geometry[contact]
+        if geo is None:
+            f += self.link_state(contact, q, v).generalized_force
+            return
+        length, rate, grads = geo.evaluate(q, v)
+        tension = link_tension_N(self.link, self.rest_length_m, length, rate)
+        if tension != 0.0:
+            for i, g in zip(geo.v_indices, grads, strict=True):
+                f[i] += -tension * g
+
     def generalized_force(self, contact: Contact, q, v, tau_joints) -> np.ndarray:
         """Motor torques placed on the joint DOFs plus the link's generalised force."""
         nb = self.leg.n_base(contact)
         f = np.zeros(self.leg.models[contact].nv)
         f[nb:] = tau_joints
-        if self.rest_length_m is not None:
-            f += self.link_state(contact, q, v).generalized_force
+        self.add_link_force(contact, q, v, f)
         return f
 
     def acceleration(self, contact: Contact, q, v, tau_joints) -> np.ndarray:
@@ -59,9 +84,50 @@ class Plant:
             m, self.leg.datas[contact], q, v, self.generalized_force(contact, q, v, tau_joints)
         ).copy()
 
+    def derivative(self, contact: Contact, tau_joints):
+        """ẋ = f(x) of the stacked state x = (q, q̇) with the joint torques held [SI]."""
+        model, data = self.leg.models[contact], self.leg.datas[contact]
+        nv = model.nv
+        f0 = np.zeros(nv)
+        f0[self.leg.n_base(contact) :] = tau_joints
+        engaged = self.rest_length_m is not None and self.link is not None
+        aba, add = pin.aba, self.add_link_force
+
+        def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+            q, v = x[:nv], x[nv:]
+            if engaged:
+                f = f0.copy()
+                add(contact, q, v, f)
+            else:
+                f = f0
+            out[:nv] = v
+            out[nv:] = aba(model, data, q, v, f)
+            return out
+
+        return xdot
+
     def rk4(self, contact: Contact, q, v, tau_joints, h: float, n: int):
         """Integrate n RK4 steps of size h with constant motor torques."""
-        return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau_joints), q, v, h, n)
+        return rk4_stacked(self.derivative(contact, tau_joints), q, v, h, n)
+
+
+def rk4_stacked(xdot, q: np.ndarray, v: np.ndarray, h: float, n: int):
+    """:func:`rk4_steps` on the stacked state x = (q, q̇), ``xdot(x, out)`` writing ẋ into out.
+
+    The same floating-point operations in the same order as :func:`rk4_steps` (so the same
+    result), with four preallocated stage buffers instead of new arrays per stage.
+    """
+    nv = len(q)
+    x = np.concatenate([q, v])
+    k1, k2, k3, k4 = (np.empty(2 * nv) for _ in range(4))
+    half, sixth = 0.5 * h, h / 6.0
+    for _ in range(n):
+        xdot(x, k1)
+        xdot(x + half * k1, k2)
+        xdot(x + half * k2, k3)
+        xdot(x + h * k3, k4)
+        x = x + sixth * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x[:nv].copy(), x[nv:].copy()
 
 
 def rk4_steps(accel, q: np.ndarray, v: np.ndarray, h: float, n: int):
