@@ -18,6 +18,7 @@ centrifugal forces, so the control law is ``τ₂c = H_new q̈₂c + C_new + g_n
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -26,15 +27,70 @@ import pinocchio as pin
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.dynamics import terms
 
-__all__ = ["schur_complement", "passive_acceleration_map", "SchurController"]
+__all__ = [
+    "schur_complement",
+    "passive_acceleration_map",
+    "eliminate_passive",
+    "SchurController",
+]
+
+
+@functools.lru_cache(maxsize=64)
+def _split_sorted(n: int, passive: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    p = np.array(passive, dtype=int)
+    if p.size and (p.min() < 0 or p.max() >= n):
+        raise ParameterError("passive", list(passive), f"indices must be in [0, {n})")
+    a = np.array([i for i in range(n) if i not in set(passive)], dtype=int)
+    p.flags.writeable = a.flags.writeable = False  # cached: shared by every caller
+    return p, a
 
 
 def _split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
-    p = np.array(sorted(set(int(i) for i in passive)), dtype=int)
-    if p.size and (p.min() < 0 or p.max() >= n):
-        raise ParameterError("passive", list(passive), f"indices must be in [0, {n})")
-    a = np.array([i for i in range(n) if i not in set(p.tolist())], dtype=int)
-    return p, a
+    return _split_sorted(n, tuple(sorted(set(int(i) for i in passive))))
+
+
+def eliminate_passive(
+    H: np.ndarray, bias: np.ndarray, p: np.ndarray, a: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (22) and the reduced model of eq. (24) from one solve with H₁₁.
+
+    Args:
+        H: Inertia matrix (n × n, symmetric).
+        bias: C + g − Q_known (n).
+        p: Passive indices (sorted, as from the controller's set-up).
+        a: Actuated indices (sorted, the complement of ``p``).
+
+    Returns:
+        (N, drift, H_new, b_new): q̈ = N q̈₂ + drift for every q̈₂, and
+        H_new q̈₂ + b_new = τ₂.
+    """
+    n, na, k = H.shape[0], a.size, p.size
+    if k == 0:
+        return np.eye(n), np.zeros(n), H.copy(), np.array(bias, float)
+    N, drift = _templates(n, k, tuple(a.tolist()))
+    N, drift = N.copy(), drift.copy()
+    if k == 1 and p[0] == 0:  # the usual split: the passive root, every joint actuated
+        h = H[0, 0]
+        x_h, x_b = H[0, 1:] / h, bias[0] / h
+        N[0] = -x_h
+        drift[0] = -x_b
+        h21 = H[1:, 0]
+        H_new = H[1:, 1:] - np.outer(h21, x_h)
+        return N, drift, 0.5 * (H_new + H_new.T), bias[1:] - h21 * x_b
+    H21 = H[np.ix_(a, p)]
+    X = np.linalg.solve(H[np.ix_(p, p)], np.column_stack([H[np.ix_(p, a)], bias[p]]))
+    N[p] = -X[:, :na]
+    drift[p] = -X[:, na]
+    H_new = H[np.ix_(a, a)] - H21 @ X[:, :na]
+    return N, drift, 0.5 * (H_new + H_new.T), bias[a] - H21 @ X[:, na]
+
+
+@functools.lru_cache(maxsize=64)
+def _templates(n: int, k: int, a: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """N with the identity on the actuated rows, and a zero drift (copied by the caller)."""
+    N = np.zeros((n, len(a)))
+    N[list(a), np.arange(len(a))] = 1.0
+    return N, np.zeros(n)
 
 
 def schur_complement(
@@ -77,15 +133,8 @@ def passive_acceleration_map(
         bias: C + g − Q_known.
         passive: Passive DOF indices.
     """
-    n = H.shape[0]
-    p, a = _split(n, passive)
-    N = np.zeros((n, a.size))
-    N[a, np.arange(a.size)] = 1.0
-    drift = np.zeros(n)
-    if p.size:
-        X = np.linalg.solve(H[np.ix_(p, p)], np.column_stack([H[np.ix_(p, a)], bias[p]]))
-        N[p] = -X[:, : a.size]
-        drift[p] = -X[:, a.size]
+    p, a = _split(H.shape[0], passive)
+    N, drift, _, _ = eliminate_passive(H, bias, p, a)
     return N, drift
 
 

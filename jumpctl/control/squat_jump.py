@@ -39,7 +39,7 @@ import pinocchio as pin
 from scipy.optimize import brentq
 
 from jumpctl.control.base import ControlOutput, Mode
-from jumpctl.control.schur import passive_acceleration_map, schur_complement
+from jumpctl.control.schur import _split, eliminate_passive
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.dynamics import terms, whole_body_com
 from jumpctl.model.leg import Contact, LegModel
@@ -143,6 +143,13 @@ class SquatJumpController:
         self.stop_accel = None if stop_accel is None else np.asarray(stop_accel, float)
         self.mode = Mode.PUSH
         self.hold_posture: np.ndarray | None = None
+        self._all_actuated = bool(self.actuated_mask.all())
+        self._limits = (self.lower.tolist(), self.upper.tolist())
+        self._stop_accel = None if stop_accel is None else self.stop_accel.tolist()
+        self._sets: dict[Contact, tuple[np.ndarray, np.ndarray]] = {}
+        self._tasks = {
+            c: np.vstack([np.zeros((2, len(r))), r]) for c, r in leg.trunk_pitch_row.items()
+        }
         com, _, _, _ = whole_body_com(leg, Contact.FLAT_FOOT, q_squat, np.zeros(3))
         self.com_x_start = float(com[0])
         self.z0 = float(com[2])
@@ -162,22 +169,31 @@ class SquatJumpController:
         dz = self.z1 - self.z0
         return self.z0 + dz * s, dz * ds / T, dz * dds / T**2
 
-    def _passive(self, contact: Contact) -> list[int]:
-        nb = self.leg.n_base(contact)
-        return list(range(nb)) + [nb + i for i in range(3) if not self.actuated_mask[i]]
+    def _passive(self, contact: Contact) -> tuple[np.ndarray, np.ndarray]:
+        """(passive, actuated) indices in the velocity of ``contact``."""
+        sets = self._sets.get(contact)
+        if sets is None:
+            nb = self.leg.n_base(contact)
+            pas = list(range(nb)) + [nb + i for i in range(3) if not self.actuated_mask[i]]
+            sets = self._sets[contact] = _split(self.leg.models[contact].nv, pas)
+        return sets
 
     def _expand(self, tau_act: np.ndarray) -> np.ndarray:
+        if self._all_actuated:
+            return tau_act
         tau = np.zeros(3)
         tau[self.actuated_mask] = tau_act
         return tau
 
+    def _bias(self, contact: Contact, q, v, known_force) -> tuple[np.ndarray, np.ndarray]:
+        """H and C + g − Q_known at (q, v) (eq. 17)."""
+        t = terms(self.leg.models[contact], self.leg.datas[contact], q, v)
+        return t.H, t.C + t.g - known_force
+
     def _joint_space(self, contact, q, v, known_force, q_target) -> np.ndarray:
-        model = self.leg.models[contact]
         nb = self.leg.n_base(contact)
-        t = terms(model, self.leg.datas[contact], q, v)
-        H_new, b_new, _ = schur_complement(
-            t.H, t.C + t.g - known_force, np.zeros(model.nv), self._passive(contact)
-        )
+        H, bias = self._bias(contact, q, v, known_force)
+        _, _, H_new, b_new = eliminate_passive(H, bias, *self._passive(contact))
         qj, vj = q[nb:], v[nb:]
         a = -self.params.brake_kd_per_s * vj
         if q_target is not None:
@@ -186,10 +202,17 @@ class SquatJumpController:
 
     def _near_limit(self, qj: np.ndarray, vj: np.ndarray) -> bool:
         # where the joint would stop if braking started after the lead time
-        ahead = qj + vj * self.params.brake_lead_time_s
-        if self.stop_accel is not None:
-            ahead = ahead + vj * np.abs(vj) / (2.0 * self.stop_accel)
-        return bool(np.any(ahead <= self.lower) or np.any(ahead >= self.upper))
+        lead = self.params.brake_lead_time_s
+        stop = self._stop_accel or (None, None, None)
+        for q_i, v_i, lo, hi, acc in zip(
+            qj.tolist(), vj.tolist(), *self._limits, stop, strict=True
+        ):
+            ahead = q_i + v_i * lead
+            if acc is not None:
+                ahead = ahead + v_i * abs(v_i) / (2.0 * acc)
+            if ahead <= lo or ahead >= hi:
+                return True
+        return False
 
     def step(
         self,
@@ -239,30 +262,83 @@ class SquatJumpController:
 
     def _push(self, contact, q, v, known_force, time_s) -> ControlOutput:
         p = self.params
-        leg = self.leg
-        model = leg.models[contact]
-        t = terms(model, leg.datas[contact], q, v)
-        bias = t.C + t.g - known_force
-        passive = self._passive(contact)
-        N, drift = passive_acceleration_map(t.H, bias, passive)
-        H_new, b_new, _ = schur_complement(t.H, bias, np.zeros(model.nv), passive)
-        com, vcom, Jcom, acom_drift = whole_body_com(leg, contact, q, v)
-        row = leg.trunk_pitch_row[contact]
+        H, bias = self._bias(contact, q, v, known_force)
+        N, drift, H_new, b_new = eliminate_passive(H, bias, *self._passive(contact))
+        com, vcom, Jcom, acom_drift = whole_body_com(self.leg, contact, q, v)
+        J_all = self._tasks[contact]  # rows: COM z, COM x, trunk pitch (preset)
+        J_all[0] = Jcom[2]
+        J_all[1] = Jcom[0]
+        row = J_all[2]
         z, dz, ddz = self.reference(time_s)
         trunk_acc = p.trunk_kp_per_s2 * (self.trunk_ref - row @ q) - p.trunk_kd_per_s * (row @ v)
         z_acc = ddz + p.com_kp_per_s2 * (z - com[2]) + p.com_kd_per_s * (dz - vcom[2])
         x_acc = p.com_kp_per_s2 * (self.com_x_start - com[0]) - p.com_kd_per_s * vcom[0]
-        J_all = np.vstack([Jcom[2], Jcom[0], row])
-        d_all = np.array([acom_drift[2], acom_drift[0], 0.0])
-        acc = np.array([z_acc, x_acc, trunk_acc])
         na = N.shape[1]
         Jt = J_all[:na] @ N
-        rhs = acc[:na] - J_all[:na] @ drift - d_all[:na]
+        rhs = (
+            np.array([z_acc, x_acc, trunk_acc][:na])
+            - J_all[:na] @ drift
+            - np.array([acom_drift[2], acom_drift[0], 0.0][:na])
+        )
         # damped least squares: exact away from singularities, bounded at a straight knee
-        U, S, Vt = np.linalg.svd(Jt)
-        lam2 = (p.damping_rcond * S[0]) ** 2
-        qdd = Vt.T @ ((S / (S**2 + lam2)) * (U.T @ rhs))
+        qdd = damped_least_squares(Jt, rhs, p.damping_rcond)
         return ControlOutput(self._expand(H_new @ qdd + b_new), Mode.PUSH, z)
+
+
+def damped_least_squares(J: np.ndarray, rhs: np.ndarray, rcond: float) -> np.ndarray:
+    """Return x = Jᵀ (J Jᵀ + λ² I)⁻¹ rhs with λ = ``rcond`` × the largest singular value of J.
+
+    The same as V diag(S / (S² + λ²)) Uᵀ rhs of the SVD J = U S Vᵀ; for a square J of size
+    ≤ 3 it is computed in closed form (largest eigenvalue of J Jᵀ by the trigonometric
+    method, Cramer's rule), else from NumPy's SVD.
+    """
+    n = J.shape[0]
+    if J.shape[1] != n or n > 3:
+        U, S, Vt = np.linalg.svd(J)
+        lam2 = (rcond * S[0]) ** 2
+        return Vt.T @ ((S / (S**2 + lam2)) * (U.T @ rhs))
+    A = (J @ J.T).tolist()
+    b = rhs.tolist()
+    if n == 1:
+        a = A[0][0]
+        return J.T[:, 0] * (b[0] / (a * (1.0 + rcond * rcond)))
+    if n == 2:
+        (a, c), (_, d) = A
+        top = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + c * c)
+        lam2 = rcond * rcond * top
+        a, d = a + lam2, d + lam2
+        det = a * d - c * c
+        y = [(d * b[0] - c * b[1]) / det, (a * b[1] - c * b[0]) / det]
+        return J.T @ np.array(y)
+    lam2 = rcond * rcond * _largest_eigenvalue_sym3(A)
+    (a, bb, c), (_, d, e), (_, _, f) = A
+    a, d, f = a + lam2, d + lam2, f + lam2
+    # cofactors of the symmetric matrix [[a, bb, c], [bb, d, e], [c, e, f]]
+    c00, c01, c02 = d * f - e * e, c * e - bb * f, bb * e - c * d
+    c11, c12, c22 = a * f - c * c, bb * c - a * e, a * d - bb * bb
+    det = a * c00 + bb * c01 + c * c02
+    y = [
+        (c00 * b[0] + c01 * b[1] + c02 * b[2]) / det,
+        (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det,
+        (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det,
+    ]
+    return J.T @ np.array(y)
+
+
+def _largest_eigenvalue_sym3(A: list[list[float]]) -> float:
+    """Largest eigenvalue of a symmetric 3 × 3 matrix (trigonometric method)."""
+    (a, b, c), (_, d, e), (_, _, f) = A
+    p1 = b * b + c * c + e * e
+    tr3 = (a + d + f) / 3.0
+    p2 = (a - tr3) ** 2 + (d - tr3) ** 2 + (f - tr3) ** 2 + 2.0 * p1
+    if p2 <= 0.0:
+        return max(a, d, f)
+    p = math.sqrt(p2 / 6.0)
+    a_, d_, f_ = (a - tr3) / p, (d - tr3) / p, (f - tr3) / p
+    b_, c_, e_ = b / p, c / p, e / p
+    det = a_ * (d_ * f_ - e_ * e_) - b_ * (b_ * f_ - e_ * c_) + c_ * (b_ * e_ - d_ * c_)
+    r = min(1.0, max(-1.0, 0.5 * det))
+    return tr3 + 2.0 * p * math.cos(math.acos(r) / 3.0)
 
 
 def takeoff_com_height(

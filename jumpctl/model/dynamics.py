@@ -14,6 +14,7 @@ wrappers that fix the conventions used by the controllers and the simulation:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,10 +46,16 @@ class DynamicsTerms:
 def terms(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> DynamicsTerms:
     """Return H (CRBA, symmetric), C (nonlinear effects minus gravity) and g (RNEA gravity)."""
     H = pin.crba(model, data, q).copy()
-    H = np.triu(H) + np.triu(H, 1).T  # make the symmetry explicit whatever the version fills
+    lower = _lower_indices(model.nv)
+    H[lower] = H.T[lower]  # make the symmetry explicit whatever the version fills
     nle = pin.nonLinearEffects(model, data, q, v).copy()
     g = pin.computeGeneralizedGravity(model, data, q).copy()
     return DynamicsTerms(H, nle - g, g)
+
+
+@functools.lru_cache(maxsize=8)
+def _lower_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.tril_indices(n, -1)
 
 
 def com_state(
