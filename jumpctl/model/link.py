@@ -18,6 +18,7 @@ which at the ankle and knee equals eqs. (2)–(3) (tested).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,8 +202,10 @@ class LinkGeometry:
         c[1] += dy
         return cls(steps, fb.placement.translation.copy(), c, model.nv)
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, list[float]]:
-        """(L [m], L̇ [m/s], ∂L/∂q on ``v_indices``) at (q, v)."""
+    def evaluate(self, q: Sequence[float], v: Sequence[float]) -> tuple[float, float, list[float]]:
+        """(L [m], L̇ [m/s], ∂L/∂q on ``v_indices``) at (q, v) (lists of floats are fastest)."""
+        if len(self.steps) == 2:
+            return self._evaluate2(q, v)
         ox, oz, th = 0.0, 0.0, 0.0
         origins = []
         for iq, _, sign, phi, tx, tz in self.steps:
@@ -221,6 +224,24 @@ class LinkGeometry:
             rate += g * float(v[iv])
         return length, rate, grads
 
+    def _evaluate2(self, q: Sequence[float], v: Sequence[float]) -> tuple[float, float, list]:
+        """:meth:`evaluate` unrolled for the two joints (ankle, knee) of the leg."""
+        (iq1, iv1, s1, p1, x1, z1), (iq2, iv2, s2, p2, x2, z2) = self.steps
+        # joint 1 at its placement (no rotation before it)
+        ax, az = x1, z1
+        th = p1 + s1 * q[iq1]
+        c, s = math.cos(th), math.sin(th)
+        kx, kz = ax + c * x2 + s * z2, az - s * x2 + c * z2
+        th = th + p2 + s2 * q[iq2]
+        c, s = math.cos(th), math.sin(th)
+        cx_, cz_ = self._c
+        cx, cz = kx + c * cx_ + s * cz_, kz - s * cx_ + c * cz_
+        dx, dz, dy = cx - self._b[0], cz - self._b[1], self._dy
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        g1 = s1 * (dx * (cz - az) - dz * (cx - ax)) / length
+        g2 = s2 * (dx * (cz - kz) - dz * (cx - kx)) / length
+        return length, g1 * v[iv1] + g2 * v[iv2], [g1, g2]
+
     def state(
         self,
         q: np.ndarray,
@@ -229,7 +250,7 @@ class LinkGeometry:
         rest_length_m: float | None,
     ) -> LinkState:
         """The :class:`LinkState` at (q, v) (without the world positions of B and C)."""
-        length, rate, grads = self.evaluate(q, v)
+        length, rate, grads = self.evaluate(np.asarray(q).tolist(), np.asarray(v).tolist())
         tension = link_tension_N(params, rest_length_m, length, rate)
         dL = np.zeros(self.nv)
         dL[list(self.v_indices)] = grads

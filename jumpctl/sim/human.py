@@ -34,7 +34,7 @@ from jumpctl.model.dynamics import com_state, ground_wrench
 from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import Activation
+from jumpctl.model.link import Activation, link_tension_N
 from jumpctl.sim import hybrid
 from jumpctl.sim.human_start import (
     CmjProfile,
@@ -141,17 +141,28 @@ class _HumanPlant(Plant):
         """ẋ of the stacked state with the generalised control force ``tau`` (size nv) held."""
         model, data = self.leg.models[contact], self.leg.datas[contact]
         nv, nb, passive = model.nv, self.leg.n_base(contact), self.passive
-        aba, add = pin.aba, self.add_link_force
+        aba = pin.aba
+        tau_list = np.asarray(tau, float).tolist()
+        geo, link, moments = self.link_geometry(contact), self.link, passive_moments
 
         def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
             q, v = x[:nv], x[nv:]
-            f = np.zeros(nv)
-            add(contact, q, v, f)
+            f = [0.0] * nv  # link + passive springs + control, summed in that order
+            rest = self.rest_length_m
+            if rest is not None and link is not None:
+                if geo is None:
+                    f = self.link_state(contact, q, v).generalized_force.tolist()
+                else:
+                    length, rate, grads = geo.evaluate(q.tolist(), v.tolist())
+                    tension = link_tension_N(link, rest, length, rate)
+                    if tension != 0.0:
+                        for i, g in zip(geo.v_indices, grads, strict=True):
+                            f[i] = -tension * g
             if passive:
-                f[nb:] += passive_moments(q[nb:])
-            f += tau
+                for i, m in enumerate(moments(q[nb:]).tolist(), start=nb):
+                    f[i] = f[i] + m
             out[:nv] = v
-            out[nv:] = aba(model, data, q, v, f)
+            out[nv:] = aba(model, data, q, v, np.array([a + b for a, b in zip(f, tau_list, strict=True)]))
             return out
 
         return xdot

@@ -38,6 +38,10 @@ class Plant:
         for c, fr in leg.frames.items():
             self._geometry[c] = LinkGeometry.of(leg.models[c], fr.insertion_b, fr.insertion_c)
 
+    def link_geometry(self, contact: Contact) -> LinkGeometry | None:
+        """The closed-form link geometry of ``contact`` (None: evaluated by Pinocchio)."""
+        return self._geometry[contact]
+
     def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray) -> LinkState:
         """Link state at (q, v) in ``contact`` coordinates (zero force when not engaged)."""
         geo = self._geometry[contact]
@@ -63,7 +67,7 @@ class Plant:
         if geo is None:
             f += self.link_state(contact, q, v).generalized_force
             return
-        length, rate, grads = geo.evaluate(q, v)
+        length, rate, grads = geo.evaluate(q.tolist(), v.tolist())
         tension = link_tension_N(self.link, self.rest_length_m, length, rate)
         if tension != 0.0:
             for i, g in zip(geo.v_indices, grads, strict=True):
