@@ -77,12 +77,16 @@ def eliminate_passive(
         h21 = H[1:, 0]
         H_new = H[1:, 1:] - np.outer(h21, x_h)
         return N, drift, 0.5 * (H_new + H_new.T), bias[1:] - h21 * x_b
-    H21 = H[np.ix_(a, p)]
-    X = np.linalg.solve(H[np.ix_(p, p)], np.column_stack([H[np.ix_(p, a)], bias[p]]))
+    if p[-1] == k - 1:  # passive DOFs first (root, then an unactuated ankle): slices
+        H11, H12, H21, H22, b1, b2 = H[:k, :k], H[:k, k:], H[k:, :k], H[k:, k:], bias[:k], bias[k:]
+    else:
+        H11, H12, H21, H22 = H[np.ix_(p, p)], H[np.ix_(p, a)], H[np.ix_(a, p)], H[np.ix_(a, a)]
+        b1, b2 = bias[p], bias[a]
+    X = np.linalg.solve(H11, np.column_stack([H12, b1]))  # H11^-1 [H12 b1]
     N[p] = -X[:, :na]
     drift[p] = -X[:, na]
-    H_new = H[np.ix_(a, a)] - H21 @ X[:, :na]
-    return N, drift, 0.5 * (H_new + H_new.T), bias[a] - H21 @ X[:, na]
+    H_new = H22 - H21 @ X[:, :na]
+    return N, drift, 0.5 * (H_new + H_new.T), b2 - H21 @ X[:, na]
 
 
 @functools.lru_cache(maxsize=64)

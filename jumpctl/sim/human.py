@@ -161,8 +161,9 @@ class _HumanPlant(Plant):
             if passive:
                 for i, m in enumerate(moments(q[nb:]).tolist(), start=nb):
                     f[i] = f[i] + m
+            gen = np.array([a + b for a, b in zip(f, tau_list, strict=True)])
             out[:nv] = v
-            out[nv:] = aba(model, data, q, v, np.array([a + b for a, b in zip(f, tau_list, strict=True)]))
+            out[nv:] = aba(model, data, q, v, gen)
             return out
 
         return xdot
