@@ -6,9 +6,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -154,6 +157,12 @@ def add_parsers(sub) -> None:
     )
     add_human_link_flags(w, k_at=False)
     add_executor_flags(w)
+    w.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the cases on the Dask cluster of this scheduler (e.g. tcp://host:8786; "
+        "needs the jumpctl[dask] extra here and on every worker)",
+    )
     add_out_flag(w, None, "sweep (resumable)")
 
 
@@ -167,6 +176,12 @@ def prepare(a: argparse.Namespace) -> None:
         ParameterError: a value that cannot mean what was written, named by its flag.
     """
     if a.command == "sweep":
+        if a.scheduler is not None:
+            for flag, val in (("--executor", a.executor), ("--workers", a.workers)):
+                if val is not None:
+                    raise ParameterError(
+                        "--scheduler", a.scheduler, f"cannot be combined with {flag}"
+                    )
         given = fill_subject_defaults(a)
         if a.cohort is not None and given:
             raise ParameterError(
@@ -297,7 +312,7 @@ def run(a: argparse.Namespace) -> int:
         else:
             subj = HumanSubject(a.height_m, a.mass_kg, a.sex)
             subjects, own = [subj], [_LINK.k_at_N_per_m]
-        with executor_from_flag(a.executor) as ex:
+        with _sweep_executor(a) as ex:
             s = study(
                 subjects,
                 spec,
@@ -317,3 +332,19 @@ def run(a: argparse.Namespace) -> int:
         )
         return 0
     raise ParameterError("command", a.command, "unknown")  # pragma: no cover
+
+
+@contextlib.contextmanager
+def _sweep_executor(a: argparse.Namespace) -> Iterator[Any]:
+    """The sweep's executor: a Dask cluster (``--scheduler``), ``--executor``, or the default."""
+    if a.scheduler is None:
+        with executor_from_flag(a.executor) as ex:
+            yield ex
+        return
+    from jumpctl.study.dask import connect
+
+    ex = connect(a.scheduler)  # refused here, before the result directory is touched
+    try:
+        yield ex
+    finally:
+        ex.shutdown()
