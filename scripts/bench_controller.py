@@ -1,7 +1,9 @@
 """Benchmark: one controller step and one simulated second, beside the bare Pinocchio calls.
 
 Prints medians over several repetitions and the ratios to the Pinocchio calls each needs,
-measured in the same run (a benchmark, not a test).
+measured in the same run (a benchmark, not a test), then where the time of a simulated second
+goes: each part of the hybrid loop timed in place (wrapped with a clock) over one run, as a
+share of the loop's time.
 
 Usage: python scripts/bench_controller.py [--repeat 7]
 """
@@ -9,8 +11,10 @@ Usage: python scripts/bench_controller.py [--repeat 7]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
+from collections import defaultdict
 
 import numpy as np
 import pinocchio as pin
@@ -21,6 +25,7 @@ from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import LinkParams
 from jumpctl.model.posture import squat_posture
+from jumpctl.sim import hybrid, robot
 from jumpctl.sim.plant import Plant
 
 
@@ -32,6 +37,53 @@ def _median(fn, n_inner: int, repeat: int) -> float:
             fn()
         times.append((time.perf_counter() - t0) / n_inner)
     return statistics.median(times)
+
+
+#: (label, owner, attribute) of the parts of a tick, timed in place
+PARTS = (
+    ("controller step", SquatJumpController, "step"),
+    ("link state (per tick)", Plant, "link_state"),
+    ("torque saturation", ActuatorSet, "saturate"),
+    ("ABA + ground wrench at the tick", robot.MotorScenario, "_dynamics"),
+    ("RK4 integration (16 ABA)", hybrid.Scenario, "integrate"),
+    ("log row", robot.MotorScenario, "record"),
+    ("touchdown guard", hybrid.Touchdown, "guard"),
+    ("touchdown bisection + impact", hybrid.Touchdown, "reset"),
+)
+
+
+@contextlib.contextmanager
+def _clocked(spent: dict[str, float]):
+    """Wrap every part of :data:`PARTS` with a clock adding to ``spent`` [s]."""
+    saved = []
+    for label, owner, name in PARTS:
+        fn = owner.__dict__[name]
+        saved.append((owner, name, fn))
+
+        def timed(*args, _fn=fn, _label=label, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return _fn(*args, **kwargs)
+            finally:
+                spent[_label] += time.perf_counter() - t0
+
+        setattr(owner, name, timed)
+    try:
+        yield
+    finally:
+        for owner, name, fn in saved:
+            setattr(owner, name, fn)
+
+
+def breakdown(cfg: SimulationConfig, leg: LegModel) -> tuple[dict[str, float], float]:
+    """Seconds spent in each part over one run, and the run's wall time [s]."""
+    spent: dict[str, float] = defaultdict(float)
+    with _clocked(spent):
+        t0 = time.perf_counter()
+        simulate(cfg, leg)
+        total = time.perf_counter() - t0
+    # the controller runs inside the scenario's control(); the rest of the loop is the events
+    return dict(spent), total
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,6 +149,14 @@ def main(argv: list[str] | None = None) -> int:
         f"(pin.aba {t_aba * 1e6:.2f} us; run of {sim_s:.3f} s simulated, {ticks} control ticks;"
         f" medians of {a.repeat})"
     )
+    runs = [breakdown(cfg, leg) for _ in range(a.repeat)]
+    total = statistics.median(t for _, t in runs)
+    print(f"where one simulated second goes (clocked run, median of {a.repeat}):")
+    for label, _, _ in PARTS:
+        share = statistics.median(s.get(label, 0.0) / t for s, t in runs)
+        print(f"  {label:33s} {share * total / sim_s * 1e3:8.1f} ms  {share:6.1%}")
+    rest = statistics.median(1.0 - sum(s.values()) / t for s, t in runs)
+    print(f"  {'events, activation, loop':33s} {rest * total / sim_s * 1e3:8.1f} ms  {rest:6.1%}")
     return 0
 
 

@@ -31,7 +31,7 @@ import pinocchio as pin
 from jumpctl.control.cog import CogController, CogControllerParams, Trajectory1D
 from jumpctl.exceptions import ParameterError, SimulationError
 from jumpctl.model.dynamics import com_state, ground_wrench
-from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
+from jumpctl.model.human import PASSIVE_SPRINGS, HumanLink, HumanSubject, passive_moments
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation, link_tension_N
@@ -113,6 +113,9 @@ class HumanJumpConfig:
             raise ParameterError("max_time_s", self.max_time_s, "must be > 0")
 
 
+_LEGS = 2  # the model is both legs; passive_moments' default
+
+
 class _HumanPlant(Plant):
     """The robot's plant (link included) plus the passive joint springs as known forces.
 
@@ -143,7 +146,9 @@ class _HumanPlant(Plant):
         nv, nb, passive = model.nv, self.leg.n_base(contact), self.passive
         aba = pin.aba
         tau_list = np.asarray(tau, float).tolist()
-        geo, link, moments = self.link_geometry(contact), self.link, passive_moments
+        geo, link = self.link_geometry(contact), self.link
+        # the springs of passive_moments (both legs: its default), called one by one on floats
+        springs = [(nb + i, sp.moment) for i, sp in enumerate(PASSIVE_SPRINGS.values())]
 
         def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
             q, v = x[:nv], x[nv:]
@@ -159,8 +164,9 @@ class _HumanPlant(Plant):
                         for i, g in zip(geo.v_indices, grads, strict=True):
                             f[i] = -tension * g
             if passive:
-                for i, m in enumerate(moments(q[nb:]).tolist(), start=nb):
-                    f[i] = f[i] + m
+                ql = q.tolist()
+                for i, moment in springs:
+                    f[i] = f[i] + _LEGS * moment(ql[i])
             gen = np.array([a + b for a, b in zip(f, tau_list, strict=True)])
             out[:nv] = v
             out[nv:] = aba(model, data, q, v, gen)

@@ -119,18 +119,26 @@ def rk4_stacked(xdot, q: np.ndarray, v: np.ndarray, h: float, n: int):
     """:func:`rk4_steps` on the stacked state x = (q, q̇), ``xdot(x, out)`` writing ẋ into out.
 
     The same floating-point operations in the same order as :func:`rk4_steps` (so the same
-    result), with four preallocated stage buffers instead of new arrays per stage.
+    result), on preallocated buffers (in-place ufuncs, no new arrays per stage).
     """
     nv = len(q)
     x = np.concatenate([q, v])
-    k1, k2, k3, k4 = (np.empty(2 * nv) for _ in range(4))
+    k1, k2, k3, k4, xs, acc = (np.empty(2 * nv) for _ in range(6))
     half, sixth = 0.5 * h, h / 6.0
+    mul, add = np.multiply, np.add
     for _ in range(n):
         xdot(x, k1)
-        xdot(x + half * k1, k2)
-        xdot(x + half * k2, k3)
-        xdot(x + h * k3, k4)
-        x = x + sixth * (k1 + 2 * k2 + 2 * k3 + k4)
+        add(x, mul(k1, half, out=xs), out=xs)  # x + h/2 k1
+        xdot(xs, k2)
+        add(x, mul(k2, half, out=xs), out=xs)
+        xdot(xs, k3)
+        add(x, mul(k3, h, out=xs), out=xs)
+        xdot(xs, k4)
+        # x + h/6 (((k1 + 2 k2) + 2 k3) + k4)
+        add(k1, mul(k2, 2.0, out=acc), out=acc)
+        add(acc, mul(k3, 2.0, out=xs), out=acc)
+        add(acc, k4, out=acc)
+        add(x, mul(acc, sixth, out=acc), out=x)
     return x[:nv].copy(), x[nv:].copy()
 
 
