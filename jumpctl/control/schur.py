@@ -82,11 +82,32 @@ def eliminate_passive(
     else:
         H11, H12, H21, H22 = H[np.ix_(p, p)], H[np.ix_(p, a)], H[np.ix_(a, p)], H[np.ix_(a, a)]
         b1, b2 = bias[p], bias[a]
-    X = np.linalg.solve(H11, np.column_stack([H12, b1]))  # H11^-1 [H12 b1]
+    rhs = np.column_stack([H12, b1])
+    inv = _inverse_spd(H11)
+    X = inv @ rhs if inv is not None else np.linalg.solve(H11, rhs)  # H11^-1 [H12 b1]
     N[p] = -X[:, :na]
     drift[p] = -X[:, na]
     H_new = H22 - H21 @ X[:, :na]
     return N, drift, 0.5 * (H_new + H_new.T), b2 - H21 @ X[:, na]
+
+
+def _inverse_spd(A: np.ndarray) -> np.ndarray | None:
+    """Inverse of a symmetric 2 × 2 or 3 × 3 matrix by its adjugate (None for other sizes).
+
+    The inertia blocks eliminated here are positive definite, so the determinant is > 0.
+    """
+    n = A.shape[0]
+    if n == 2:
+        (a, b), (_, d) = A.tolist()
+        det = a * d - b * b
+        return np.array([[d, -b], [-b, a]]) / det
+    if n == 3:
+        (a, b, c), (_, d, e), (_, _, f) = A.tolist()
+        c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+        c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+        det = a * c00 + b * c01 + c * c02
+        return np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) / det
+    return None
 
 
 @functools.lru_cache(maxsize=64)
