@@ -30,7 +30,7 @@ from jumpctl.model.dynamics import terms
 __all__ = [
     "schur_complement",
     "passive_acceleration_map",
-    "eliminate_passive",
+    "passive_split",
     "SchurController",
 ]
 
@@ -49,73 +49,28 @@ def _split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     return _split_sorted(n, tuple(sorted(set(int(i) for i in passive))))
 
 
-def eliminate_passive(
-    H: np.ndarray, bias: np.ndarray, p: np.ndarray, a: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (22) and the reduced model of eq. (24) from one solve with H₁₁.
+def passive_split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(passive, actuated) index arrays of n DOFs, sorted and read-only (cached).
 
-    Args:
-        H: Inertia matrix (n × n, symmetric).
-        bias: C + g − Q_known (n).
-        p: Passive indices (sorted, as from the controller's set-up).
-        a: Actuated indices (sorted, the complement of ``p``).
-
-    Returns:
-        (N, drift, H_new, b_new): q̈ = N q̈₂ + drift for every q̈₂, and
-        H_new q̈₂ + b_new = τ₂.
+    Raises:
+        ParameterError: an index outside [0, n).
     """
-    n, na, k = H.shape[0], a.size, p.size
-    if k == 0:
-        return np.eye(n), np.zeros(n), H.copy(), np.array(bias, float)
-    N, drift = _templates(n, k, tuple(a.tolist()))
-    N, drift = N.copy(), drift.copy()
-    if k == 1 and p[0] == 0:  # the usual split: the passive root, every joint actuated
-        h = H[0, 0]
-        x_h, x_b = H[0, 1:] / h, bias[0] / h
-        N[0] = -x_h
-        drift[0] = -x_b
-        h21 = H[1:, 0]
-        H_new = H[1:, 1:] - np.outer(h21, x_h)
-        return N, drift, 0.5 * (H_new + H_new.T), bias[1:] - h21 * x_b
-    if p[-1] == k - 1:  # passive DOFs first (root, then an unactuated ankle): slices
-        H11, H12, H21, H22, b1, b2 = H[:k, :k], H[:k, k:], H[k:, :k], H[k:, k:], bias[:k], bias[k:]
-    else:
-        H11, H12, H21, H22 = H[np.ix_(p, p)], H[np.ix_(p, a)], H[np.ix_(a, p)], H[np.ix_(a, a)]
-        b1, b2 = bias[p], bias[a]
-    rhs = np.column_stack([H12, b1])
-    inv = _inverse_spd(H11)
-    X = inv @ rhs if inv is not None else np.linalg.solve(H11, rhs)  # H11^-1 [H12 b1]
-    N[p] = -X[:, :na]
-    drift[p] = -X[:, na]
-    H_new = H22 - H21 @ X[:, :na]
-    return N, drift, 0.5 * (H_new + H_new.T), b2 - H21 @ X[:, na]
+    return _split(n, passive)
 
 
-def _inverse_spd(A: np.ndarray) -> np.ndarray | None:
-    """Inverse of a symmetric 2 × 2 or 3 × 3 matrix by its adjugate (None for other sizes).
-
-    The inertia blocks eliminated here are positive definite, so the determinant is > 0.
-    """
-    n = A.shape[0]
-    if n == 2:
-        (a, b), (_, d) = A.tolist()
-        det = a * d - b * b
-        return np.array([[d, -b], [-b, a]]) / det
-    if n == 3:
-        (a, b, c), (_, d, e), (_, _, f) = A.tolist()
-        c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-        c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-        det = a * c00 + b * c01 + c * c02
-        return np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) / det
-    return None
+def _blocks(H: np.ndarray, p: np.ndarray, a: np.ndarray):
+    """(H11, H12, H21, H22) and a row picker; slices when the passive DOFs come first."""
+    k = p.size
+    if p[-1] == k - 1:  # passive root first (the usual split): views, the same numbers
+        return H[:k, :k], H[:k, k:], H[k:, :k], H[k:, k:], (slice(0, k), slice(k, None))
+    return H[np.ix_(p, p)], H[np.ix_(p, a)], H[np.ix_(a, p)], H[np.ix_(a, a)], (p, a)
 
 
-@functools.lru_cache(maxsize=64)
-def _templates(n: int, k: int, a: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """N with the identity on the actuated rows, and a zero drift (copied by the caller)."""
-    N = np.zeros((n, len(a)))
-    N[list(a), np.arange(len(a))] = 1.0
-    return N, np.zeros(n)
+def _solve(H11: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """H11⁻¹ R; a 1 × 1 block as LAPACK's getrs does it (times the reciprocal), else LAPACK."""
+    if H11.shape[0] == 1:
+        return R * (1.0 / H11[0, 0])
+    return np.linalg.solve(H11, R)
 
 
 def schur_complement(
@@ -138,13 +93,12 @@ def schur_complement(
     p, a = _split(n, passive)
     if p.size == 0:
         return H.copy(), np.asarray(C, float).copy(), np.asarray(g, float).copy()
-    H11 = H[np.ix_(p, p)]
-    H21 = H[np.ix_(a, p)]
-    X = np.linalg.solve(H11, np.column_stack([H[np.ix_(p, a)], C[p], g[p]]))  # H11^-1 [H12 C1 g1]
+    H11, H12, H21, H22, (rp, ra) = _blocks(H, p, a)
+    X = _solve(H11, np.column_stack([H12, C[rp], g[rp]]))  # H11^-1 [H12 C1 g1]
     na = a.size
-    H_new = H[np.ix_(a, a)] - H21 @ X[:, :na]
-    C_new = C[a] - H21 @ X[:, na]
-    g_new = g[a] - H21 @ X[:, na + 1]
+    H_new = H22 - H21 @ X[:, :na]
+    C_new = C[ra] - H21 @ X[:, na]
+    g_new = g[ra] - H21 @ X[:, na + 1]
     return 0.5 * (H_new + H_new.T), C_new, g_new
 
 
@@ -158,9 +112,24 @@ def passive_acceleration_map(
         bias: C + g − Q_known.
         passive: Passive DOF indices.
     """
-    p, a = _split(H.shape[0], passive)
-    N, drift, _, _ = eliminate_passive(H, bias, p, a)
+    n = H.shape[0]
+    p, a = _split(n, passive)
+    N, drift = _templates(n, tuple(a.tolist()))
+    N, drift = N.copy(), drift.copy()
+    if p.size:
+        H11, H12, _, _, (rp, _) = _blocks(H, p, a)
+        X = _solve(H11, np.column_stack([H12, bias[rp]]))
+        N[p] = -X[:, : a.size]
+        drift[p] = -X[:, a.size]
     return N, drift
+
+
+@functools.lru_cache(maxsize=64)
+def _templates(n: int, a: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """N with the identity on the actuated rows, and a zero drift (copied by the caller)."""
+    N = np.zeros((n, len(a)))
+    N[list(a), np.arange(len(a))] = 1.0
+    return N, np.zeros(n)
 
 
 class SchurController:

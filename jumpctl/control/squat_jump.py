@@ -39,7 +39,7 @@ import pinocchio as pin
 from scipy.optimize import brentq
 
 from jumpctl.control.base import ControlOutput, Mode
-from jumpctl.control.schur import _split, eliminate_passive
+from jumpctl.control.schur import passive_acceleration_map, schur_complement
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.dynamics import terms, whole_body_com
 from jumpctl.model.leg import Contact, LegModel
@@ -146,7 +146,8 @@ class SquatJumpController:
         self._all_actuated = bool(self.actuated_mask.all())
         self._limits = (self.lower.tolist(), self.upper.tolist())
         self._stop_accel = None if stop_accel is None else self.stop_accel.tolist()
-        self._sets: dict[Contact, tuple[np.ndarray, np.ndarray]] = {}
+        self._sets: dict[Contact, tuple[int, ...]] = {}
+        self._zeros = {c: np.zeros(m.nv) for c, m in leg.models.items()}
         self._tasks = {
             c: np.vstack([np.zeros((2, len(r))), r]) for c, r in leg.trunk_pitch_row.items()
         }
@@ -169,14 +170,12 @@ class SquatJumpController:
         dz = self.z1 - self.z0
         return self.z0 + dz * s, dz * ds / T, dz * dds / T**2
 
-    def _passive(self, contact: Contact) -> tuple[np.ndarray, np.ndarray]:
-        """(passive, actuated) indices in the velocity of ``contact``."""
-        sets = self._sets.get(contact)
-        if sets is None:
-            nb = self.leg.n_base(contact)
-            pas = list(range(nb)) + [nb + i for i in range(3) if not self.actuated_mask[i]]
-            sets = self._sets[contact] = _split(self.leg.models[contact].nv, pas)
-        return sets
+    def _passive(self, contact: Contact) -> tuple[int, ...]:
+        """Passive indices in the velocity of ``contact`` (the root, and joints without motor)."""
+        nb = self.leg.n_base(contact)
+        return self._sets.setdefault(
+            contact, tuple(range(nb)) + tuple(nb + i for i in range(3) if not self.actuated_mask[i])
+        )
 
     def _expand(self, tau_act: np.ndarray) -> np.ndarray:
         if self._all_actuated:
@@ -193,7 +192,7 @@ class SquatJumpController:
     def _joint_space(self, contact, q, v, known_force, q_target) -> np.ndarray:
         nb = self.leg.n_base(contact)
         H, bias = self._bias(contact, q, v, known_force)
-        _, _, H_new, b_new = eliminate_passive(H, bias, *self._passive(contact))
+        H_new, b_new, _ = schur_complement(H, bias, self._zeros[contact], self._passive(contact))
         qj, vj = q[nb:], v[nb:]
         a = -self.params.brake_kd_per_s * vj
         if q_target is not None:
@@ -263,7 +262,9 @@ class SquatJumpController:
     def _push(self, contact, q, v, known_force, time_s) -> ControlOutput:
         p = self.params
         H, bias = self._bias(contact, q, v, known_force)
-        N, drift, H_new, b_new = eliminate_passive(H, bias, *self._passive(contact))
+        passive = self._passive(contact)
+        N, drift = passive_acceleration_map(H, bias, passive)
+        H_new, b_new, _ = schur_complement(H, bias, self._zeros[contact], passive)
         com, vcom, Jcom, acom_drift = whole_body_com(self.leg, contact, q, v)
         J_all = self._tasks[contact]  # rows: COM z, COM x, trunk pitch (preset)
         J_all[0] = Jcom[2]
@@ -281,64 +282,10 @@ class SquatJumpController:
             - np.array([acom_drift[2], acom_drift[0], 0.0][:na])
         )
         # damped least squares: exact away from singularities, bounded at a straight knee
-        qdd = damped_least_squares(Jt, rhs, p.damping_rcond)
+        U, S, Vt = np.linalg.svd(Jt)
+        lam2 = (p.damping_rcond * S[0]) ** 2
+        qdd = Vt.T @ ((S / (S**2 + lam2)) * (U.T @ rhs))
         return ControlOutput(self._expand(H_new @ qdd + b_new), Mode.PUSH, z)
-
-
-def damped_least_squares(J: np.ndarray, rhs: np.ndarray, rcond: float) -> np.ndarray:
-    """Return x = Jᵀ (J Jᵀ + λ² I)⁻¹ rhs with λ = ``rcond`` × the largest singular value of J.
-
-    The same as V diag(S / (S² + λ²)) Uᵀ rhs of the SVD J = U S Vᵀ; for a square J of size
-    ≤ 3 it is computed in closed form (largest eigenvalue of J Jᵀ by the trigonometric
-    method, Cramer's rule), else from NumPy's SVD.
-    """
-    n = J.shape[0]
-    if J.shape[1] != n or n > 3:
-        U, S, Vt = np.linalg.svd(J)
-        lam2 = (rcond * S[0]) ** 2
-        return Vt.T @ ((S / (S**2 + lam2)) * (U.T @ rhs))
-    A = (J @ J.T).tolist()
-    b = rhs.tolist()
-    if n == 1:
-        a = A[0][0]
-        return J.T[:, 0] * (b[0] / (a * (1.0 + rcond * rcond)))
-    if n == 2:
-        (a, c), (_, d) = A
-        top = 0.5 * (a + d) + math.sqrt(0.25 * (a - d) ** 2 + c * c)
-        lam2 = rcond * rcond * top
-        a, d = a + lam2, d + lam2
-        det = a * d - c * c
-        y = [(d * b[0] - c * b[1]) / det, (a * b[1] - c * b[0]) / det]
-        return J.T @ np.array(y)
-    lam2 = rcond * rcond * _largest_eigenvalue_sym3(A)
-    (a, bb, c), (_, d, e), (_, _, f) = A
-    a, d, f = a + lam2, d + lam2, f + lam2
-    # cofactors of the symmetric matrix [[a, bb, c], [bb, d, e], [c, e, f]]
-    c00, c01, c02 = d * f - e * e, c * e - bb * f, bb * e - c * d
-    c11, c12, c22 = a * f - c * c, bb * c - a * e, a * d - bb * bb
-    det = a * c00 + bb * c01 + c * c02
-    y = [
-        (c00 * b[0] + c01 * b[1] + c02 * b[2]) / det,
-        (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det,
-        (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det,
-    ]
-    return J.T @ np.array(y)
-
-
-def _largest_eigenvalue_sym3(A: list[list[float]]) -> float:
-    """Largest eigenvalue of a symmetric 3 × 3 matrix (trigonometric method)."""
-    (a, b, c), (_, d, e), (_, _, f) = A
-    p1 = b * b + c * c + e * e
-    tr3 = (a + d + f) / 3.0
-    p2 = (a - tr3) ** 2 + (d - tr3) ** 2 + (f - tr3) ** 2 + 2.0 * p1
-    if p2 <= 0.0:
-        return max(a, d, f)
-    p = math.sqrt(p2 / 6.0)
-    a_, d_, f_ = (a - tr3) / p, (d - tr3) / p, (f - tr3) / p
-    b_, c_, e_ = b / p, c / p, e / p
-    det = a_ * (d_ * f_ - e_ * e_) - b_ * (b_ * f_ - e_ * c_) + c_ * (b_ * e_ - d_ * c_)
-    r = min(1.0, max(-1.0, 0.5 * det))
-    return tr3 + 2.0 * p * math.cos(math.acos(r) / 3.0)
 
 
 def takeoff_com_height(

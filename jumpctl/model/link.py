@@ -18,7 +18,6 @@ which at the ankle and knee equals eqs. (2)–(3) (tested).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +27,7 @@ from jumpctl.exceptions import ParameterError
 
 __all__ = [
     "Activation",
-    "LinkGeometry",
+    "link_kinematics",
     "LinkParams",
     "LinkState",
     "link_state",
@@ -75,8 +74,8 @@ class LinkState:
         tension_N: T ≥ 0 [N].
         length_jacobian: ∂L/∂q (row, size nv).
         generalized_force: Q = −T ∂L/∂q (size nv) [N·m or N].
-        b_world: Position of B in the world (3-D) [m] (None from :class:`LinkGeometry`).
-        c_world: Position of C in the world (3-D) [m] (None from :class:`LinkGeometry`).
+        b_world: Position of B in the world (3-D) [m].
+        c_world: Position of C in the world (3-D) [m].
     """
 
     length_m: float
@@ -84,8 +83,8 @@ class LinkState:
     tension_N: float
     length_jacobian: np.ndarray
     generalized_force: np.ndarray
-    b_world: np.ndarray | None = None
-    c_world: np.ndarray | None = None
+    b_world: np.ndarray
+    c_world: np.ndarray
 
 
 def link_tension_N(
@@ -123,138 +122,35 @@ def link_state(
         params: Link parameters, or None for a disabled link (zero force).
         rest_length_m: L0 [m], or None before activation (zero force).
     """
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    b = data.oMf[frame_b].translation.copy()
-    c = data.oMf[frame_c].translation.copy()
-    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
-    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
-    d = c - b
-    length = float(np.linalg.norm(d))
-    u = d / length
-    dL = u @ (Jc - Jb)
-    rate = float(dL @ v)
+    length, rate, dL, b, c = link_kinematics(model, data, frame_b, frame_c, q, v)
     tension = link_tension_N(params, rest_length_m, length, rate)
     return LinkState(length, rate, tension, dL, -tension * dL, b, c)
 
 
-def _y_angle(rotation: np.ndarray) -> float | None:
-    """Angle of a rotation about +y [rad], or None if it is not one."""
-    r = np.asarray(rotation)
-    if abs(r[1, 1] - 1.0) > 1e-12 or np.abs(r[1, [0, 2]]).max() > 1e-12:
-        return None
-    return math.atan2(r[0, 2], r[0, 0])
+def link_kinematics(
+    model: pin.Model,
+    data: pin.Data,
+    frame_b: int,
+    frame_c: int,
+    q: np.ndarray,
+    v: np.ndarray,
+) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
+    """L [m], L̇ [m/s], ∂L/∂q, and B and C in the world [m] at (q, v) (see :func:`link_state`).
 
-
-class LinkGeometry:
-    """|BC|, L̇ and ∂L/∂q in closed form on a planar chain of revolute joints about ±y.
-
-    The joints between B's body and C's body (ankle and knee) are walked once at construction
-    from the model's joint and frame placements; an evaluation is then a few scalar operations
-    instead of Pinocchio's kinematics, Jacobians and frame look-ups. Use :meth:`of`, which
-    returns None for a chain it cannot represent (the caller then uses :func:`link_state`).
-    ``∂L/∂q`` is nonzero only on the chain's joints ``v_indices``. Tested against
-    :func:`link_state` at random states.
+    The two insertion frames are placed one by one (``updateFramePlacement``) rather than every
+    frame of the model, and |BC| is ``sqrt(d·d)`` (what ``np.linalg.norm`` computes): the same
+    numbers as placing all frames, with fewer calls per RK4 stage.
     """
-
-    def __init__(self, steps: list, b_xyz: np.ndarray, c_xyz: np.ndarray, nv: int) -> None:
-        # steps: per joint from B's side (idx_q, idx_v, axis sign, placement angle, x, z)
-        self.steps = steps
-        self.v_indices = tuple(st[1] for st in steps)
-        self.nv = nv
-        self._b = (float(b_xyz[0]), float(b_xyz[2]))
-        self._c = (float(c_xyz[0]), float(c_xyz[2]))
-        self._dy = float(c_xyz[1] - b_xyz[1])
-
-    @classmethod
-    def of(cls, model: pin.Model, frame_b: int, frame_c: int) -> LinkGeometry | None:
-        """The closed form for insertions B and C of ``model``, or None if not planar."""
-        fb, fc = model.frames[frame_b], model.frames[frame_c]
-        chain, j = [], fc.parentJoint
-        while j != fb.parentJoint:
-            if j == 0:
-                return None  # B's body is not an ancestor of C's
-            chain.append(j)
-            j = model.parents[j]
-        steps, dy = [], 0.0
-        for j in reversed(chain):
-            jm = model.joints[j]
-            name = jm.shortname()
-            if name == "JointModelRY":
-                sign = 1.0
-            elif name == "JointModelRevoluteUnaligned":
-                axis = np.asarray(jm.extract().axis, float)
-                if np.abs(axis[[0, 2]]).max() > 1e-12 or abs(abs(axis[1]) - 1.0) > 1e-12:
-                    return None
-                sign = float(np.sign(axis[1]))
-            else:
-                return None
-            place = model.jointPlacements[j]
-            phi = _y_angle(place.rotation)
-            if phi is None:
-                return None
-            t = place.translation
-            dy += float(t[1])
-            steps.append((jm.idx_q, jm.idx_v, sign, phi, float(t[0]), float(t[2])))
-        if _y_angle(fb.placement.rotation) is None or _y_angle(fc.placement.rotation) is None:
-            return None
-        c = fc.placement.translation.copy()
-        c[1] += dy
-        return cls(steps, fb.placement.translation.copy(), c, model.nv)
-
-    def evaluate(self, q: Sequence[float], v: Sequence[float]) -> tuple[float, float, list[float]]:
-        """(L [m], L̇ [m/s], ∂L/∂q on ``v_indices``) at (q, v) (lists of floats are fastest)."""
-        if len(self.steps) == 2:
-            return self._evaluate2(q, v)
-        ox, oz, th = 0.0, 0.0, 0.0
-        origins = []
-        for iq, _, sign, phi, tx, tz in self.steps:
-            ct, st = math.cos(th), math.sin(th)
-            ox, oz = ox + ct * tx + st * tz, oz - st * tx + ct * tz
-            origins.append((ox, oz, sign))
-            th += phi + sign * float(q[iq])
-        ct, st = math.cos(th), math.sin(th)
-        cx_, cz_ = self._c
-        cx, cz = ox + ct * cx_ + st * cz_, oz - st * cx_ + ct * cz_
-        dx, dz, dy = cx - self._b[0], cz - self._b[1], self._dy
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        grads = [s * (dx * (cz - jz) - dz * (cx - jx)) / length for jx, jz, s in origins]
-        rate = 0.0
-        for g, (_, iv, *_) in zip(grads, self.steps, strict=True):
-            rate += g * float(v[iv])
-        return length, rate, grads
-
-    def _evaluate2(self, q: Sequence[float], v: Sequence[float]) -> tuple[float, float, list]:
-        """:meth:`evaluate` unrolled for the two joints (ankle, knee) of the leg."""
-        (iq1, iv1, s1, p1, x1, z1), (iq2, iv2, s2, p2, x2, z2) = self.steps
-        # joint 1 at its placement (no rotation before it)
-        ax, az = x1, z1
-        th = p1 + s1 * q[iq1]
-        c, s = math.cos(th), math.sin(th)
-        kx, kz = ax + c * x2 + s * z2, az - s * x2 + c * z2
-        th = th + p2 + s2 * q[iq2]
-        c, s = math.cos(th), math.sin(th)
-        cx_, cz_ = self._c
-        cx, cz = kx + c * cx_ + s * cz_, kz - s * cx_ + c * cz_
-        dx, dz, dy = cx - self._b[0], cz - self._b[1], self._dy
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        g1 = s1 * (dx * (cz - az) - dz * (cx - ax)) / length
-        g2 = s2 * (dx * (cz - kz) - dz * (cx - kx)) / length
-        return length, g1 * v[iv1] + g2 * v[iv2], [g1, g2]
-
-    def state(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        params: LinkParams | None,
-        rest_length_m: float | None,
-    ) -> LinkState:
-        """The :class:`LinkState` at (q, v) (without the world positions of B and C)."""
-        length, rate, grads = self.evaluate(np.asarray(q).tolist(), np.asarray(v).tolist())
-        tension = link_tension_N(params, rest_length_m, length, rate)
-        dL = np.zeros(self.nv)
-        dL[list(self.v_indices)] = grads
-        return LinkState(length, rate, tension, dL, -tension * dL)
+    pin.computeJointJacobians(model, data, q)
+    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
+    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
+    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    d = c - b
+    length = math.sqrt(d.dot(d))
+    u = d / length
+    dL = u @ (Jc - Jb)
+    return length, float(dL @ v), dL, b, c
 
 
 @dataclass(frozen=True)

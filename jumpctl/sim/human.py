@@ -34,7 +34,7 @@ from jumpctl.model.dynamics import com_state, ground_wrench
 from jumpctl.model.human import PASSIVE_SPRINGS, HumanLink, HumanSubject, passive_moments
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import Activation, link_tension_N
+from jumpctl.model.link import Activation
 from jumpctl.sim import hybrid
 from jumpctl.sim.human_start import (
     CmjProfile,
@@ -146,23 +146,15 @@ class _HumanPlant(Plant):
         nv, nb, passive = model.nv, self.leg.n_base(contact), self.passive
         aba = pin.aba
         tau_list = np.asarray(tau, float).tolist()
-        geo, link = self.link_geometry(contact), self.link
         # the springs of passive_moments (both legs: its default), called one by one on floats
         springs = [(nb + i, sp.moment) for i, sp in enumerate(PASSIVE_SPRINGS.values())]
+        link_force = self.link_force
 
         def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
             q, v = x[:nv], x[nv:]
-            f = [0.0] * nv  # link + passive springs + control, summed in that order
-            rest = self.rest_length_m
-            if rest is not None and link is not None:
-                if geo is None:
-                    f = self.link_state(contact, q, v).generalized_force.tolist()
-                else:
-                    length, rate, grads = geo.evaluate(q.tolist(), v.tolist())
-                    tension = link_tension_N(link, rest, length, rate)
-                    if tension != 0.0:
-                        for i, g in zip(geo.v_indices, grads, strict=True):
-                            f[i] = -tension * g
+            # link + passive springs + control, summed in that order (as known_force does)
+            Q = link_force(contact, q, v)
+            f = [0.0] * nv if Q is None else Q.tolist()
             if passive:
                 ql = q.tolist()
                 for i, moment in springs:

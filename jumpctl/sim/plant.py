@@ -4,11 +4,11 @@ The motor torques are held constant over a control period (zero-order hold); the
 link's force is part of the plant and is re-evaluated at every RK4 stage. All coordinates are
 Euclidean (prismatic and revolute joints), so RK4 applies to (q, q̇) as is.
 
-Speed: the link is evaluated in closed form (:class:`~jumpctl.model.link.LinkGeometry`, a few
-scalar operations instead of Pinocchio's kinematics and Jacobians), the held torques are
-placed on the joint DOFs once per period, and RK4 works on the stacked state x = (q, q̇) with
-the same operations in the same order as the textbook form (the results are those of that
-form to the last bit).
+Speed, with the results of the textbook form to the last bit: the held torques are placed on
+the joint DOFs once per period, an RK4 stage evaluates only the link's force
+(:func:`~jumpctl.model.link.link_kinematics`, no :class:`~jumpctl.model.link.LinkState`), and
+RK4 works on the stacked state x = (q, q̇) in preallocated buffers with the same operations in
+the same order as :func:`rk4_steps` (tested bit for bit).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import LinkGeometry, LinkParams, LinkState, link_state, link_tension_N
+from jumpctl.model.link import LinkParams, LinkState, link_kinematics, link_state, link_tension_N
 
 __all__ = ["Plant", "rk4_steps", "rk4_stacked"]
 
@@ -34,19 +34,9 @@ class Plant:
         self.leg = leg
         self.link = link
         self.rest_length_m: float | None = None  # None: link not engaged
-        self._geometry: dict[Contact, LinkGeometry | None] = {}
-        for c, fr in leg.frames.items():
-            self._geometry[c] = LinkGeometry.of(leg.models[c], fr.insertion_b, fr.insertion_c)
-
-    def link_geometry(self, contact: Contact) -> LinkGeometry | None:
-        """The closed-form link geometry of ``contact`` (None: evaluated by Pinocchio)."""
-        return self._geometry[contact]
 
     def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray) -> LinkState:
         """Link state at (q, v) in ``contact`` coordinates (zero force when not engaged)."""
-        geo = self._geometry[contact]
-        if geo is not None:
-            return geo.state(q, v, self.link, self.rest_length_m)
         fr = self.leg.frames[contact]
         return link_state(
             self.leg.models[contact],
@@ -59,26 +49,23 @@ class Plant:
             self.rest_length_m,
         )
 
-    def add_link_force(self, contact: Contact, q, v, f: np.ndarray) -> None:
-        """Add the link's generalised force at (q, v) to ``f`` in place (nothing if slack)."""
+    def link_force(self, contact: Contact, q, v) -> np.ndarray | None:
+        """The link's generalised force −T ∂L/∂q at (q, v), or None while it is not engaged."""
         if self.rest_length_m is None or self.link is None:
-            return
-        geo = self._geometry[contact]
-        if geo is None:
-            f += self.link_state(contact, q, v).generalized_force
-            return
-        length, rate, grads = geo.evaluate(q.tolist(), v.tolist())
-        tension = link_tension_N(self.link, self.rest_length_m, length, rate)
-        if tension != 0.0:
-            for i, g in zip(geo.v_indices, grads, strict=True):
-                f[i] += -tension * g
+            return None
+        fr = self.leg.frames[contact]
+        length, rate, dL, _, _ = link_kinematics(
+            self.leg.models[contact], self.leg.datas[contact], fr.insertion_b, fr.insertion_c, q, v
+        )
+        return -link_tension_N(self.link, self.rest_length_m, length, rate) * dL
 
     def generalized_force(self, contact: Contact, q, v, tau_joints) -> np.ndarray:
         """Motor torques placed on the joint DOFs plus the link's generalised force."""
         nb = self.leg.n_base(contact)
         f = np.zeros(self.leg.models[contact].nv)
         f[nb:] = tau_joints
-        self.add_link_force(contact, q, v, f)
+        if self.rest_length_m is not None:
+            f += self.link_state(contact, q, v).generalized_force
         return f
 
     def acceleration(self, contact: Contact, q, v, tau_joints) -> np.ndarray:
@@ -94,16 +81,16 @@ class Plant:
         nv = model.nv
         f0 = np.zeros(nv)
         f0[self.leg.n_base(contact) :] = tau_joints
-        engaged = self.rest_length_m is not None and self.link is not None
-        aba, add = pin.aba, self.add_link_force
+        engaged = self.rest_length_m is not None
+        aba, link_force = pin.aba, self.link_force
 
         def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
             q, v = x[:nv], x[nv:]
+            f = f0
             if engaged:
-                f = f0.copy()
-                add(contact, q, v, f)
-            else:
-                f = f0
+                Q = link_force(contact, q, v)
+                if Q is not None:
+                    f = f0 + Q
             out[:nv] = v
             out[nv:] = aba(model, data, q, v, f)
             return out
