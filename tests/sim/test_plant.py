@@ -9,7 +9,7 @@ import pytest
 from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact
-from jumpctl.model.link import LinkGeometry, LinkParams, link_state
+from jumpctl.model.link import LinkParams, link_kinematics, link_state
 from jumpctl.sim.human import HumanJumpConfig
 from jumpctl.sim.human import _HumanPlant as HumanPlant
 from jumpctl.sim.plant import Plant, rk4_stacked, rk4_steps
@@ -22,30 +22,37 @@ def human():
     return human_leg(HumanSubject())
 
 
+def _link_state_as_before(m, d, fb, fc, q, v, params, rest):
+    """The link of eq. (1) as it was computed before the fast path (every frame placed)."""
+    pin.computeJointJacobians(m, d, q)
+    pin.updateFramePlacements(m, d)
+    b, c = d.oMf[fb].translation.copy(), d.oMf[fc].translation.copy()
+    Jb = pin.getFrameJacobian(m, d, fb, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.getFrameJacobian(m, d, fc, pin.LOCAL_WORLD_ALIGNED)[:3]
+    length = float(np.linalg.norm(c - b))
+    dL = ((c - b) / length) @ (Jc - Jb)
+    rate = float(dL @ v)
+    t = 0.0
+    if length > rest:
+        t = max(0.0, params.stiffness_N_per_m * (length - rest) + params.damping_N_s_per_m * rate)
+    return length, rate, dL, -t * dL, b, c
+
+
 @pytest.mark.parametrize("which", ["robot", "human"])
 @pytest.mark.parametrize("contact", CONTACTS)
-def test_closed_form_link_equals_pinocchio_at_random_states(leg, human, rng, which, contact):
+def test_link_state_is_bit_for_bit_the_every_frame_computation(leg, human, rng, which, contact):
     lg = leg if which == "robot" else human
     m, d, fr = lg.models[contact], lg.datas[contact], lg.frames[contact]
-    geo = LinkGeometry.of(m, fr.insertion_b, fr.insertion_c)
-    assert geo is not None
     for _ in range(30):
         q, v = rng.uniform(-1.0, 1.0, m.nv), rng.uniform(-3.0, 3.0, m.nv)
-        ref = link_state(m, d, fr.insertion_b, fr.insertion_c, q, v, LinkParams(), 0.2)
-        got = geo.state(q, v, LinkParams(), 0.2)
-        assert got.length_m == pytest.approx(ref.length_m, abs=1e-14)
-        assert got.rate_m_per_s == pytest.approx(ref.rate_m_per_s, abs=1e-13)
-        np.testing.assert_allclose(got.length_jacobian, ref.length_jacobian, atol=1e-14)
-        np.testing.assert_allclose(got.generalized_force, ref.generalized_force, atol=1e-10)
-        assert got.tension_N == pytest.approx(ref.tension_N, rel=1e-12, abs=1e-10)
-
-
-def test_a_chain_that_is_not_planar_falls_back_to_pinocchio(leg):
-    m = leg.models[Contact.FLAT_FOOT].copy()
-    fr = leg.frames[Contact.FLAT_FOOT]
-    jid = m.getJointId("ankle")
-    m.jointPlacements[jid] = pin.SE3(pin.utils.rotate("x", 0.3), m.jointPlacements[jid].translation)
-    assert LinkGeometry.of(m, fr.insertion_b, fr.insertion_c) is None
+        ref = _link_state_as_before(m, d, fr.insertion_b, fr.insertion_c, q, v, LinkParams(), 0.2)
+        got = link_state(m, d, fr.insertion_b, fr.insertion_c, q, v, LinkParams(), 0.2)
+        assert (got.length_m, got.rate_m_per_s) == ref[:2]
+        for x, y in zip((got.length_jacobian, got.generalized_force, got.b_world, got.c_world),
+                        ref[2:], strict=True):  # fmt: skip
+            assert np.array_equal(x, y)
+        length, rate, dL, b, c = link_kinematics(m, d, fr.insertion_b, fr.insertion_c, q, v)
+        assert (length, rate) == ref[:2] and np.array_equal(dL, ref[2])
 
 
 def _reference_rk4(plant, contact, q, v, tau, h, n):
@@ -75,7 +82,7 @@ def test_stacked_rk4_is_the_textbook_rk4_to_the_last_bit(leg, rng, contact):
 
 
 @pytest.mark.parametrize("contact", CONTACTS)
-def test_engaged_link_rk4_matches_the_pinocchio_link(leg, rng, contact):
+def test_engaged_link_rk4_is_the_textbook_rk4_to_the_last_bit(leg, rng, contact):
     plant = Plant(leg, LinkParams())
     nv = leg.models[contact].nv
     q, v, tau = rng.uniform(-0.5, 0.5, nv), rng.uniform(-1, 1, nv), rng.uniform(-5, 5, 3)
@@ -91,8 +98,7 @@ def test_engaged_link_rk4_matches_the_pinocchio_link(leg, rng, contact):
         return pin.aba(m, d, qq, vv, f + ls.generalized_force).copy()
 
     ref = rk4_steps(accel, q, v, 2.5e-4, 4)
-    np.testing.assert_allclose(got[0], ref[0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(got[1], ref[1], rtol=1e-12, atol=1e-9)
+    assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
 
 
 def test_human_plant_sums_link_springs_and_control_like_known_force(human, rng):
@@ -107,5 +113,5 @@ def test_human_plant_sums_link_springs_and_control_like_known_force(human, rng):
     Q, ls, pas = plant.known_force(c, q, v)
     np.testing.assert_array_equal(pas, passive_moments(q[1:]))
     ref = pin.aba(human.models[c], human.datas[c], q, v, Q + tau)
-    np.testing.assert_allclose(out[4:], ref, rtol=1e-12, atol=1e-9)
+    assert np.array_equal(out[4:], ref)
     np.testing.assert_array_equal(out[:4], v)
