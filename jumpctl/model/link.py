@@ -122,25 +122,23 @@ def link_state(
         params: Link parameters, or None for a disabled link (zero force).
         rest_length_m: L0 [m], or None before activation (zero force).
     """
-    length, rate, dL, b, c = link_kinematics(model, data, frame_b, frame_c, q, v)
+    length, rate, dL, b, c = link_kinematics(model, data, (frame_b, frame_c), q, v)
     tension = link_tension_N(params, rest_length_m, length, rate)
     return LinkState(length, rate, tension, dL, -tension * dL, b, c)
 
 
 def link_kinematics(
-    model: pin.Model,
-    data: pin.Data,
-    frame_b: int,
-    frame_c: int,
-    q: np.ndarray,
-    v: np.ndarray,
+    model: pin.Model, data: pin.Data, frames: tuple[int, int], q: np.ndarray, v: np.ndarray
 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
     """L [m], L̇ [m/s], ∂L/∂q, and B and C in the world [m] at (q, v) (see :func:`link_state`).
+
+    ``frames`` are the frame ids of insertions B and C.
 
     The two insertion frames are placed one by one (``updateFramePlacement``) rather than every
     frame of the model, and |BC| is ``sqrt(d·d)`` (what ``np.linalg.norm`` computes): the same
     numbers as placing all frames, with fewer calls per RK4 stage.
     """
+    frame_b, frame_c = frames
     pin.computeJointJacobians(model, data, q)
     b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
     c = pin.updateFramePlacement(model, data, frame_c).translation.copy()

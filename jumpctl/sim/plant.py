@@ -54,8 +54,9 @@ class Plant:
         if self.rest_length_m is None or self.link is None:
             return None
         fr = self.leg.frames[contact]
+        frames = (fr.insertion_b, fr.insertion_c)
         length, rate, dL, _, _ = link_kinematics(
-            self.leg.models[contact], self.leg.datas[contact], fr.insertion_b, fr.insertion_c, q, v
+            self.leg.models[contact], self.leg.datas[contact], frames, q, v
         )
         return -link_tension_N(self.link, self.rest_length_m, length, rate) * dL
 

@@ -51,7 +51,7 @@ def test_link_state_is_bit_for_bit_the_every_frame_computation(leg, human, rng, 
         for x, y in zip((got.length_jacobian, got.generalized_force, got.b_world, got.c_world),
                         ref[2:], strict=True):  # fmt: skip
             assert np.array_equal(x, y)
-        length, rate, dL, b, c = link_kinematics(m, d, fr.insertion_b, fr.insertion_c, q, v)
+        length, rate, dL, b, c = link_kinematics(m, d, (fr.insertion_b, fr.insertion_c), q, v)
         assert (length, rate) == ref[:2] and np.array_equal(dL, ref[2])
 
 
