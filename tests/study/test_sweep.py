@@ -88,20 +88,20 @@ def test_sweep_runs_on_a_caller_supplied_executor(tmp_path):
 
 def test_diverging_run_is_a_simulation_error_and_a_failed_case(monkeypatch):
     """An arithmetic blow-up inside a run is a SimulationError, and a failed sweep case."""
-    import jumpctl.sim.human as hs
     from jumpctl.exceptions import SimulationError
+    from jumpctl.model.human import PassiveSpring
     from jumpctl.study.sweep import _PREFIX_CACHE, Case, run_case
 
     calls = {"n": 0}
-    real = hs.passive_moments
+    real = PassiveSpring.moment
 
-    def exploding(q, legs=2):
+    def exploding(self, q):
         calls["n"] += 1
-        if calls["n"] > 2000:
+        if calls["n"] > 6000:
             raise OverflowError("math range error")
-        return real(q, legs)
+        return real(self, q)
 
-    monkeypatch.setattr(hs, "passive_moments", exploding)
+    monkeypatch.setattr(PassiveSpring, "moment", exploding)
     with pytest.raises(SimulationError, match="diverged"):
         simulate_human(HumanJumpConfig(link=None, simulate_flight=False))
     _PREFIX_CACHE.clear()
