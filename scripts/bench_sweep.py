@@ -4,8 +4,8 @@ All are measured in the same run on the same grid (the chapter's mean subject), 
 of several repetitions, each in a fresh directory (no resumed cases): serial (one core, in
 process), the local process pool over all cores (a fresh pool each time, so the per-worker
 prefix simulation is included), and a ``distributed.LocalCluster`` of as many single-threaded
-worker processes (started once; the workers are restarted before each repetition, so their
-prefix caches are cold; cluster start-up is reported apart). A fourth figure, the one-core rate
+worker processes (a fresh cluster per repetition, so the workers' prefix caches are cold;
+cluster start-up is reported apart, not included). A fourth figure, the one-core rate
 without the shared prefix, shows what the prefix saves; the last lines say what one case
 costs and where a serial case's time goes. A benchmark, not a test.
 
@@ -54,27 +54,27 @@ def _rate_no_prefix(cases) -> float:
 
 
 def _dask_rates(cases, n: int, repeat: int) -> tuple[list[float], float]:
+    """Rates on a fresh LocalCluster per repetition (cold workers), and the median start-up."""
     import logging
 
     from distributed import LocalCluster
 
-    logging.getLogger("distributed").setLevel(logging.ERROR)  # no "Restarting worker" lines
     from jumpctl.study.dask import connect
 
-    t0 = time.perf_counter()
-    with LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        ex = connect(cluster.scheduler_address)
-        startup = time.perf_counter() - t0
-        rates = []
-        try:
-            for _ in range(repeat):
-                ex.client.restart()  # cold prefix caches, as a fresh pool
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    rates, startups = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        with LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster:
+            ex = connect(cluster.scheduler_address)
+            startups.append(time.perf_counter() - t0)
+            try:
                 rates.append(_rate(cases, executor=ex))
-        finally:
-            ex.shutdown()
-    return rates, startup
+            finally:
+                ex.shutdown()
+    return rates, statistics.median(startups)
 
 
 #: (label, function name fragments) of the parts of one case, from a profile of serial cases
