@@ -18,6 +18,7 @@ centrifugal forces, so the control law is ``τ₂c = H_new q̈₂c + C_new + g_n
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -26,15 +27,50 @@ import pinocchio as pin
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.dynamics import terms
 
-__all__ = ["schur_complement", "passive_acceleration_map", "SchurController"]
+__all__ = [
+    "schur_complement",
+    "passive_acceleration_map",
+    "passive_split",
+    "SchurController",
+]
+
+
+@functools.lru_cache(maxsize=64)
+def _split_sorted(n: int, passive: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    p = np.array(passive, dtype=int)
+    if p.size and (p.min() < 0 or p.max() >= n):
+        raise ParameterError("passive", list(passive), f"indices must be in [0, {n})")
+    a = np.array([i for i in range(n) if i not in set(passive)], dtype=int)
+    p.flags.writeable = a.flags.writeable = False  # cached: shared by every caller
+    return p, a
 
 
 def _split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
-    p = np.array(sorted(set(int(i) for i in passive)), dtype=int)
-    if p.size and (p.min() < 0 or p.max() >= n):
-        raise ParameterError("passive", list(passive), f"indices must be in [0, {n})")
-    a = np.array([i for i in range(n) if i not in set(p.tolist())], dtype=int)
-    return p, a
+    return _split_sorted(n, tuple(sorted(set(int(i) for i in passive))))
+
+
+def passive_split(n: int, passive: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """(passive, actuated) index arrays of n DOFs, sorted and read-only (cached).
+
+    Raises:
+        ParameterError: an index outside [0, n).
+    """
+    return _split(n, passive)
+
+
+def _blocks(H: np.ndarray, p: np.ndarray, a: np.ndarray):
+    """(H11, H12, H21, H22) and a row picker; slices when the passive DOFs come first."""
+    k = p.size
+    if p[-1] == k - 1:  # passive root first (the usual split): views, the same numbers
+        return H[:k, :k], H[:k, k:], H[k:, :k], H[k:, k:], (slice(0, k), slice(k, None))
+    return H[np.ix_(p, p)], H[np.ix_(p, a)], H[np.ix_(a, p)], H[np.ix_(a, a)], (p, a)
+
+
+def _solve(H11: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """H11⁻¹ R; a 1 × 1 block as LAPACK's getrs does it (times the reciprocal), else LAPACK."""
+    if H11.shape[0] == 1:
+        return R * (1.0 / H11[0, 0])
+    return np.linalg.solve(H11, R)
 
 
 def schur_complement(
@@ -57,13 +93,12 @@ def schur_complement(
     p, a = _split(n, passive)
     if p.size == 0:
         return H.copy(), np.asarray(C, float).copy(), np.asarray(g, float).copy()
-    H11 = H[np.ix_(p, p)]
-    H21 = H[np.ix_(a, p)]
-    X = np.linalg.solve(H11, np.column_stack([H[np.ix_(p, a)], C[p], g[p]]))  # H11^-1 [H12 C1 g1]
+    H11, H12, H21, H22, (rp, ra) = _blocks(H, p, a)
+    X = _solve(H11, np.column_stack([H12, C[rp], g[rp]]))  # H11^-1 [H12 C1 g1]
     na = a.size
-    H_new = H[np.ix_(a, a)] - H21 @ X[:, :na]
-    C_new = C[a] - H21 @ X[:, na]
-    g_new = g[a] - H21 @ X[:, na + 1]
+    H_new = H22 - H21 @ X[:, :na]
+    C_new = C[ra] - H21 @ X[:, na]
+    g_new = g[ra] - H21 @ X[:, na + 1]
     return 0.5 * (H_new + H_new.T), C_new, g_new
 
 
@@ -79,14 +114,22 @@ def passive_acceleration_map(
     """
     n = H.shape[0]
     p, a = _split(n, passive)
-    N = np.zeros((n, a.size))
-    N[a, np.arange(a.size)] = 1.0
-    drift = np.zeros(n)
+    N, drift = _templates(n, tuple(a.tolist()))
+    N, drift = N.copy(), drift.copy()
     if p.size:
-        X = np.linalg.solve(H[np.ix_(p, p)], np.column_stack([H[np.ix_(p, a)], bias[p]]))
+        H11, H12, _, _, (rp, _) = _blocks(H, p, a)
+        X = _solve(H11, np.column_stack([H12, bias[rp]]))
         N[p] = -X[:, : a.size]
         drift[p] = -X[:, a.size]
     return N, drift
+
+
+@functools.lru_cache(maxsize=64)
+def _templates(n: int, a: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """N with the identity on the actuated rows, and a zero drift (copied by the caller)."""
+    N = np.zeros((n, len(a)))
+    N[list(a), np.arange(len(a))] = 1.0
+    return N, np.zeros(n)
 
 
 class SchurController:

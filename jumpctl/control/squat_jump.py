@@ -143,6 +143,14 @@ class SquatJumpController:
         self.stop_accel = None if stop_accel is None else np.asarray(stop_accel, float)
         self.mode = Mode.PUSH
         self.hold_posture: np.ndarray | None = None
+        self._all_actuated = bool(self.actuated_mask.all())
+        self._limits = (self.lower.tolist(), self.upper.tolist())
+        self._stop_accel = None if stop_accel is None else self.stop_accel.tolist()
+        self._sets: dict[Contact, tuple[int, ...]] = {}
+        self._zeros = {c: np.zeros(m.nv) for c, m in leg.models.items()}
+        self._tasks = {
+            c: np.vstack([np.zeros((2, len(r))), r]) for c, r in leg.trunk_pitch_row.items()
+        }
         com, _, _, _ = whole_body_com(leg, Contact.FLAT_FOOT, q_squat, np.zeros(3))
         self.com_x_start = float(com[0])
         self.z0 = float(com[2])
@@ -162,22 +170,29 @@ class SquatJumpController:
         dz = self.z1 - self.z0
         return self.z0 + dz * s, dz * ds / T, dz * dds / T**2
 
-    def _passive(self, contact: Contact) -> list[int]:
+    def _passive(self, contact: Contact) -> tuple[int, ...]:
+        """Passive indices in the velocity of ``contact`` (the root, and joints without motor)."""
         nb = self.leg.n_base(contact)
-        return list(range(nb)) + [nb + i for i in range(3) if not self.actuated_mask[i]]
+        return self._sets.setdefault(
+            contact, tuple(range(nb)) + tuple(nb + i for i in range(3) if not self.actuated_mask[i])
+        )
 
     def _expand(self, tau_act: np.ndarray) -> np.ndarray:
+        if self._all_actuated:
+            return tau_act
         tau = np.zeros(3)
         tau[self.actuated_mask] = tau_act
         return tau
 
+    def _bias(self, contact: Contact, q, v, known_force) -> tuple[np.ndarray, np.ndarray]:
+        """H and C + g − Q_known at (q, v) (eq. 17)."""
+        t = terms(self.leg.models[contact], self.leg.datas[contact], q, v)
+        return t.H, t.C + t.g - known_force
+
     def _joint_space(self, contact, q, v, known_force, q_target) -> np.ndarray:
-        model = self.leg.models[contact]
         nb = self.leg.n_base(contact)
-        t = terms(model, self.leg.datas[contact], q, v)
-        H_new, b_new, _ = schur_complement(
-            t.H, t.C + t.g - known_force, np.zeros(model.nv), self._passive(contact)
-        )
+        H, bias = self._bias(contact, q, v, known_force)
+        H_new, b_new, _ = schur_complement(H, bias, self._zeros[contact], self._passive(contact))
         qj, vj = q[nb:], v[nb:]
         a = -self.params.brake_kd_per_s * vj
         if q_target is not None:
@@ -186,10 +201,17 @@ class SquatJumpController:
 
     def _near_limit(self, qj: np.ndarray, vj: np.ndarray) -> bool:
         # where the joint would stop if braking started after the lead time
-        ahead = qj + vj * self.params.brake_lead_time_s
-        if self.stop_accel is not None:
-            ahead = ahead + vj * np.abs(vj) / (2.0 * self.stop_accel)
-        return bool(np.any(ahead <= self.lower) or np.any(ahead >= self.upper))
+        lead = self.params.brake_lead_time_s
+        stop = self._stop_accel or (None, None, None)
+        for q_i, v_i, lo, hi, acc in zip(
+            qj.tolist(), vj.tolist(), *self._limits, stop, strict=True
+        ):
+            ahead = q_i + v_i * lead
+            if acc is not None:
+                ahead = ahead + v_i * abs(v_i) / (2.0 * acc)
+            if ahead <= lo or ahead >= hi:
+                return True
+        return False
 
     def step(
         self,
@@ -239,25 +261,26 @@ class SquatJumpController:
 
     def _push(self, contact, q, v, known_force, time_s) -> ControlOutput:
         p = self.params
-        leg = self.leg
-        model = leg.models[contact]
-        t = terms(model, leg.datas[contact], q, v)
-        bias = t.C + t.g - known_force
+        H, bias = self._bias(contact, q, v, known_force)
         passive = self._passive(contact)
-        N, drift = passive_acceleration_map(t.H, bias, passive)
-        H_new, b_new, _ = schur_complement(t.H, bias, np.zeros(model.nv), passive)
-        com, vcom, Jcom, acom_drift = whole_body_com(leg, contact, q, v)
-        row = leg.trunk_pitch_row[contact]
+        N, drift = passive_acceleration_map(H, bias, passive)
+        H_new, b_new, _ = schur_complement(H, bias, self._zeros[contact], passive)
+        com, vcom, Jcom, acom_drift = whole_body_com(self.leg, contact, q, v)
+        J_all = self._tasks[contact]  # rows: COM z, COM x, trunk pitch (preset)
+        J_all[0] = Jcom[2]
+        J_all[1] = Jcom[0]
+        row = J_all[2]
         z, dz, ddz = self.reference(time_s)
         trunk_acc = p.trunk_kp_per_s2 * (self.trunk_ref - row @ q) - p.trunk_kd_per_s * (row @ v)
         z_acc = ddz + p.com_kp_per_s2 * (z - com[2]) + p.com_kd_per_s * (dz - vcom[2])
         x_acc = p.com_kp_per_s2 * (self.com_x_start - com[0]) - p.com_kd_per_s * vcom[0]
-        J_all = np.vstack([Jcom[2], Jcom[0], row])
-        d_all = np.array([acom_drift[2], acom_drift[0], 0.0])
-        acc = np.array([z_acc, x_acc, trunk_acc])
         na = N.shape[1]
         Jt = J_all[:na] @ N
-        rhs = acc[:na] - J_all[:na] @ drift - d_all[:na]
+        rhs = (
+            np.array([z_acc, x_acc, trunk_acc][:na])
+            - J_all[:na] @ drift
+            - np.array([acom_drift[2], acom_drift[0], 0.0][:na])
+        )
         # damped least squares: exact away from singularities, bounded at a straight knee
         U, S, Vt = np.linalg.svd(Jt)
         lam2 = (p.damping_rcond * S[0]) ** 2

@@ -25,7 +25,15 @@ import pinocchio as pin
 
 from jumpctl.exceptions import ParameterError
 
-__all__ = ["Activation", "LinkParams", "LinkState", "link_state", "series_stiffness"]
+__all__ = [
+    "Activation",
+    "link_kinematics",
+    "LinkParams",
+    "LinkState",
+    "link_state",
+    "link_tension_N",
+    "series_stiffness",
+]
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,19 @@ class LinkState:
     c_world: np.ndarray
 
 
+def link_tension_N(
+    params: LinkParams | None, rest_length_m: float | None, length_m: float, rate_m_per_s: float
+) -> float:
+    """Tension T ≥ 0 of eq. (1) [N] (0 when disabled, not engaged or slack)."""
+    if params is None or rest_length_m is None or not length_m > rest_length_m:
+        return 0.0
+    return max(
+        0.0,
+        params.stiffness_N_per_m * (length_m - rest_length_m)
+        + params.damping_N_s_per_m * rate_m_per_s,
+    )
+
+
 def link_state(
     model: pin.Model,
     data: pin.Data,
@@ -101,24 +122,33 @@ def link_state(
         params: Link parameters, or None for a disabled link (zero force).
         rest_length_m: L0 [m], or None before activation (zero force).
     """
+    length, rate, dL, b, c = link_kinematics(model, data, (frame_b, frame_c), q, v)
+    tension = link_tension_N(params, rest_length_m, length, rate)
+    return LinkState(length, rate, tension, dL, -tension * dL, b, c)
+
+
+def link_kinematics(
+    model: pin.Model, data: pin.Data, frames: tuple[int, int], q: np.ndarray, v: np.ndarray
+) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
+    """L [m], L̇ [m/s], ∂L/∂q, and B and C in the world [m] at (q, v) (see :func:`link_state`).
+
+    ``frames`` are the frame ids of insertions B and C.
+
+    The two insertion frames are placed one by one (``updateFramePlacement``) rather than every
+    frame of the model, and |BC| is ``sqrt(d·d)`` (what ``np.linalg.norm`` computes): the same
+    numbers as placing all frames, with fewer calls per RK4 stage.
+    """
+    frame_b, frame_c = frames
     pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    b = data.oMf[frame_b].translation.copy()
-    c = data.oMf[frame_c].translation.copy()
+    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
+    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
     Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
     Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
     d = c - b
-    length = float(np.linalg.norm(d))
+    length = math.sqrt(d.dot(d))
     u = d / length
     dL = u @ (Jc - Jb)
-    rate = float(dL @ v)
-    tension = 0.0
-    if params is not None and rest_length_m is not None and length > rest_length_m:
-        tension = max(
-            0.0,
-            params.stiffness_N_per_m * (length - rest_length_m) + params.damping_N_s_per_m * rate,
-        )
-    return LinkState(length, rate, tension, dL, -tension * dL, b, c)
+    return length, float(dL @ v), dL, b, c
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ import pinocchio as pin
 from jumpctl.control.cog import CogController, CogControllerParams, Trajectory1D
 from jumpctl.exceptions import ParameterError, SimulationError
 from jumpctl.model.dynamics import com_state, ground_wrench
-from jumpctl.model.human import HumanLink, HumanSubject, passive_moments
+from jumpctl.model.human import PASSIVE_SPRINGS, HumanLink, HumanSubject, passive_moments
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation
@@ -44,7 +44,7 @@ from jumpctl.sim.human_start import (
     start_posture,
 )
 from jumpctl.sim.hybrid import Flow, HybridState, Log, Scenario, Step
-from jumpctl.sim.plant import Plant, rk4_steps
+from jumpctl.sim.plant import Plant
 from jumpctl.sim.robot import LOG_KEYS, SimulationResult
 from jumpctl.sim.summary import (
     ballistic_flight,
@@ -113,6 +113,9 @@ class HumanJumpConfig:
             raise ParameterError("max_time_s", self.max_time_s, "must be > 0")
 
 
+_LEGS = 2  # the model is both legs; passive_moments' default
+
+
 class _HumanPlant(Plant):
     """The robot's plant (link included) plus the passive joint springs as known forces.
 
@@ -137,9 +140,31 @@ class _HumanPlant(Plant):
         Q += tau
         return pin.aba(self.leg.models[contact], self.leg.datas[contact], q, v, Q).copy()
 
-    def rk4(self, contact: Contact, q, v, tau, h: float, n: int):
-        """Integrate RK4 steps (n of size h) with a constant generalised control force."""
-        return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau), q, v, h, n)
+    def derivative(self, contact: Contact, tau):
+        """ẋ of the stacked state with the generalised control force ``tau`` (size nv) held."""
+        model, data = self.leg.models[contact], self.leg.datas[contact]
+        nv, nb, passive = model.nv, self.leg.n_base(contact), self.passive
+        aba = pin.aba
+        tau_list = np.asarray(tau, float).tolist()
+        # the springs of passive_moments (both legs: its default), called one by one on floats
+        springs = [(nb + i, sp.moment) for i, sp in enumerate(PASSIVE_SPRINGS.values())]
+        link_force = self.link_force
+
+        def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+            q, v = x[:nv], x[nv:]
+            # link + passive springs + control, summed in that order (as known_force does)
+            Q = link_force(contact, q, v)
+            f = [0.0] * nv if Q is None else Q.tolist()
+            if passive:
+                ql = q.tolist()
+                for i, moment in springs:
+                    f[i] = f[i] + _LEGS * moment(ql[i])
+            gen = np.array([a + b for a, b in zip(f, tau_list, strict=True)])
+            out[:nv] = v
+            out[nv:] = aba(model, data, q, v, gen)
+            return out
+
+        return xdot
 
 
 _KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m")

@@ -3,6 +3,12 @@
 The motor torques are held constant over a control period (zero-order hold); the biarticular
 link's force is part of the plant and is re-evaluated at every RK4 stage. All coordinates are
 Euclidean (prismatic and revolute joints), so RK4 applies to (q, q̇) as is.
+
+Speed, with the results of the textbook form to the last bit: the held torques are placed on
+the joint DOFs once per period, an RK4 stage evaluates only the link's force
+(:func:`~jumpctl.model.link.link_kinematics`, no :class:`~jumpctl.model.link.LinkState`), and
+RK4 works on the stacked state x = (q, q̇) in preallocated buffers with the same operations in
+the same order as :func:`rk4_steps` (tested bit for bit).
 """
 
 from __future__ import annotations
@@ -11,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import LinkParams, link_state
+from jumpctl.model.link import LinkParams, LinkState, link_kinematics, link_state, link_tension_N
 
-__all__ = ["Plant", "rk4_steps"]
+__all__ = ["Plant", "rk4_steps", "rk4_stacked"]
 
 
 class Plant:
@@ -29,7 +35,7 @@ class Plant:
         self.link = link
         self.rest_length_m: float | None = None  # None: link not engaged
 
-    def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray):
+    def link_state(self, contact: Contact, q: np.ndarray, v: np.ndarray) -> LinkState:
         """Link state at (q, v) in ``contact`` coordinates (zero force when not engaged)."""
         fr = self.leg.frames[contact]
         return link_state(
@@ -42,6 +48,17 @@ class Plant:
             self.link,
             self.rest_length_m,
         )
+
+    def link_force(self, contact: Contact, q, v) -> np.ndarray | None:
+        """The link's generalised force −T ∂L/∂q at (q, v), or None while it is not engaged."""
+        if self.rest_length_m is None or self.link is None:
+            return None
+        fr = self.leg.frames[contact]
+        frames = (fr.insertion_b, fr.insertion_c)
+        length, rate, dL, _, _ = link_kinematics(
+            self.leg.models[contact], self.leg.datas[contact], frames, q, v
+        )
+        return -link_tension_N(self.link, self.rest_length_m, length, rate) * dL
 
     def generalized_force(self, contact: Contact, q, v, tau_joints) -> np.ndarray:
         """Motor torques placed on the joint DOFs plus the link's generalised force."""
@@ -59,9 +76,58 @@ class Plant:
             m, self.leg.datas[contact], q, v, self.generalized_force(contact, q, v, tau_joints)
         ).copy()
 
+    def derivative(self, contact: Contact, tau_joints):
+        """ẋ = f(x) of the stacked state x = (q, q̇) with the joint torques held [SI]."""
+        model, data = self.leg.models[contact], self.leg.datas[contact]
+        nv = model.nv
+        f0 = np.zeros(nv)
+        f0[self.leg.n_base(contact) :] = tau_joints
+        engaged = self.rest_length_m is not None
+        aba, link_force = pin.aba, self.link_force
+
+        def xdot(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+            q, v = x[:nv], x[nv:]
+            f = f0
+            if engaged:
+                Q = link_force(contact, q, v)
+                if Q is not None:
+                    f = f0 + Q
+            out[:nv] = v
+            out[nv:] = aba(model, data, q, v, f)
+            return out
+
+        return xdot
+
     def rk4(self, contact: Contact, q, v, tau_joints, h: float, n: int):
         """Integrate n RK4 steps of size h with constant motor torques."""
-        return rk4_steps(lambda qq, vv: self.acceleration(contact, qq, vv, tau_joints), q, v, h, n)
+        return rk4_stacked(self.derivative(contact, tau_joints), q, v, h, n)
+
+
+def rk4_stacked(xdot, q: np.ndarray, v: np.ndarray, h: float, n: int):
+    """:func:`rk4_steps` on the stacked state x = (q, q̇), ``xdot(x, out)`` writing ẋ into out.
+
+    The same floating-point operations in the same order as :func:`rk4_steps` (so the same
+    result), on preallocated buffers (in-place ufuncs, no new arrays per stage).
+    """
+    nv = len(q)
+    x = np.concatenate([q, v])
+    k1, k2, k3, k4, xs, acc = (np.empty(2 * nv) for _ in range(6))
+    half, sixth = 0.5 * h, h / 6.0
+    mul, add = np.multiply, np.add
+    for _ in range(n):
+        xdot(x, k1)
+        add(x, mul(k1, half, out=xs), out=xs)  # x + h/2 k1
+        xdot(xs, k2)
+        add(x, mul(k2, half, out=xs), out=xs)
+        xdot(xs, k3)
+        add(x, mul(k3, h, out=xs), out=xs)
+        xdot(xs, k4)
+        # x + h/6 (((k1 + 2 k2) + 2 k3) + k4)
+        add(k1, mul(k2, 2.0, out=acc), out=acc)
+        add(acc, mul(k3, 2.0, out=xs), out=acc)
+        add(acc, k4, out=acc)
+        add(x, mul(acc, sixth, out=acc), out=x)
+    return x[:nv].copy(), x[nv:].copy()
 
 
 def rk4_steps(accel, q: np.ndarray, v: np.ndarray, h: float, n: int):
