@@ -411,7 +411,14 @@ def landing_start(arrays: dict, lead_time_s: float = 0.1) -> tuple[float, np.nda
         raise ParameterError("trajectory", "phase", "has no flight ending in a touchdown")
     t_td = float(t[landed[0]])
     ok = flight[t[flight] <= t_td - lead_time_s + 1e-12]
-    i = int(ok[-1]) if ok.size else int(flight[0])
+    if ok.size == 0:
+        raise ParameterError(
+            "lead_time_s",
+            lead_time_s,
+            f"is longer than the jump's flight ({t_td - float(t[flight[0]]):.3f} s from take-off "
+            "to touchdown)",
+        )
+    i = int(ok[-1])
     return float(t[i]), np.asarray(arrays["q"][i], float), np.asarray(arrays["v"][i], float)
 
 

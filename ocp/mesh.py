@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -194,6 +195,7 @@ def refine_jump(
     mesh_tol: float = MESH_TOL,
     max_refinements: int = MAX_REFINEMENTS,
     wall_s: float = 0.0,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[OcpSolution, dict]:
     """Refine the mesh of a solved jump until its apex and path violations settle.
 
@@ -204,6 +206,7 @@ def refine_jump(
             path violation [body weights; rad for the joints].
         max_refinements: Refinement rounds after ``sol`` (0: only measure ``sol``'s errors).
         wall_s: Time already spent on ``sol`` [s] (written as its round's time).
+        progress: Called with one line of text after each round.
 
     Returns:
         (solution, record): the last round's plan and ``{"rounds": [...], "converged": bool,
@@ -240,6 +243,11 @@ def refine_jump(
         sol = new
         gaps, viol = interval_errors(leg, sol)
         rounds.append(_round(sol, gaps, viol, time.perf_counter() - t0))
+        if progress is not None:
+            progress(
+                f"mesh round {len(rounds) - 1}: {len(sol.tau)} intervals, apex "
+                f"{sol.apex_m:.4f} m ({100 * change:+.2f} %)"
+            )
         if change < APEX_RTOL and viol.max() <= mesh_tol:
             converged = True
             break

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import Executor, Future
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -169,6 +170,7 @@ def solve_jump(
     stiffness_guesses: tuple[float, ...] = (2000.0, 20000.0),
     max_dynamics_gap: float = 0.1,
     compiled: bool = False,
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[OcpSolution, list[dict]]:
     """Solve every (layout, guess) start and return the best optimum and the whole table.
 
@@ -182,6 +184,7 @@ def solve_jump(
         max_dynamics_gap: A converged start counts only if re-integrating its intervals with
             Pinocchio moves no state by more than this (rad, rad/s mixed).
         compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
+        progress: Called with one line of text as each layout's starts finish.
 
     Raises:
         OcpError: no start converged (carries the best iterate).
@@ -214,6 +217,14 @@ def solve_jump(
             )
             for lay in layouts
         ]
+        if progress is not None:
+            done, best = 0, -math.inf
+            for f in as_completed(futures):
+                done += 1
+                ok = [x.apex_m for x in f.result() if x.success]
+                best = max([best, *ok])
+                shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
+                progress(f"{done}/{len(futures)} layouts solved; best jump so far {shown}")
         sols = [sol for f in futures for sol in f.result()]
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:

@@ -87,7 +87,10 @@ def _run(args: argparse.Namespace, family) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``jumpctl`` command line; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a malformed flag (2, message printed)
+        return int(exc.code or 0)
     _interrupted.clear()
     previous = signal.signal(signal.SIGINT, _on_sigint)
     try:

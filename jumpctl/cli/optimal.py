@@ -14,6 +14,9 @@ from jumpctl.cli.common import (
     add_out_flag,
     add_subject_flags,
     finite,
+    flags_named,
+    nonnegative_int,
+    positive_int,
 )
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import write_result
@@ -54,7 +57,9 @@ def add_parsers(sub) -> None:
     o.add_argument(
         "--activation-time", type=finite, metavar="S", help="fix the activation instant [s]"
     )
-    o.add_argument("--nodes", type=int, default=15, help="intervals per phase (default 15)")
+    o.add_argument(
+        "--nodes", type=positive_int, default=15, help="intervals per phase (default 15)"
+    )
     o.add_argument(
         "--transcription",
         choices=("collocation", "shooting"),
@@ -71,9 +76,11 @@ def add_parsers(sub) -> None:
         "that the link options allow",
     )
     o.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: all cores)"
+        "--workers", type=positive_int, default=None, help="worker processes (default: all cores)"
     )
-    o.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit per start")
+    o.add_argument(
+        "--max-iter", type=positive_int, default=1000, help="IPOPT iteration limit per start"
+    )
     o.add_argument(
         "--mesh-tol",
         type=float,
@@ -84,7 +91,7 @@ def add_parsers(sub) -> None:
     )
     o.add_argument(
         "--max-refinements",
-        type=int,
+        type=nonnegative_int,
         default=MAX_REFINEMENTS,
         help="refinement rounds of the best start after the multistart (0: none; default "
         f"{MAX_REFINEMENTS}); stops early when the apex changes < 0.1 %% and no dense "
@@ -114,6 +121,11 @@ def add_parsers(sub) -> None:
     add_subject_flags(o.add_argument_group("human subject (with --model human)"))
     o.add_argument("--damping", type=finite, metavar="N_S_PER_M", help="link damping [N s/m]")
     add_out_flag(o, "runs/solve")
+    o.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress lines on stderr (they are shown only on a terminal anyway)",
+    )
 
     la = sub.add_parser(
         "land",
@@ -152,6 +164,77 @@ def add_parsers(sub) -> None:
     add_friction_flag(la)
     la.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit")
     add_out_flag(la, "runs/land", "result (the whole jump cycle)")
+
+
+def prepare(a: argparse.Namespace) -> None:
+    """Check the flags against each other before anything is computed.
+
+    Raises:
+        ParameterError: a value that cannot mean what was written, named by its flag.
+    """
+    if a.command != "solve":
+        if a.max_iter is not None and a.max_iter < 1:
+            raise ParameterError("--max-iter", a.max_iter, "must be >= 1")
+        return
+    from jumpctl.ocp.jump import LAYOUTS
+
+    if a.layouts is not None:
+        names = [x.strip() for x in a.layouts.split(",") if x.strip()]
+        if not names:
+            raise ParameterError(
+                "--layouts", a.layouts, f"names no layout (use {', '.join(LAYOUTS)})"
+            )
+        unknown = [x for x in names if x not in LAYOUTS]
+        if unknown:
+            raise ParameterError("--layouts", a.layouts, f"unknown {unknown}; use {list(LAYOUTS)}")
+        linked = [x for x in names if x != "no_link"]
+        if a.no_link and linked:
+            raise ParameterError("--layouts", a.layouts, f"{linked} use the link, but --no-link")
+    kind = "human" if a.model == "human" else "biarticular_leg"
+    lo = _BOUNDS[kind][0] if a.stiffness_min is None else a.stiffness_min
+    hi = _BOUNDS[kind][1] if a.stiffness_max is None else a.stiffness_max
+    for flag, val in (
+        ("--stiffness-min", lo),
+        ("--stiffness-max", hi),
+        ("--stiffness", a.stiffness),
+    ):
+        if val is not None and not val > 0:
+            raise ParameterError(flag, val, "must be > 0 [N/m]")
+    if not lo < hi:
+        raise ParameterError("--stiffness-min/--stiffness-max", (lo, hi), "min must be < max")
+    if a.stiffness is not None and not lo <= a.stiffness <= hi:
+        raise ParameterError(
+            "--stiffness",
+            a.stiffness,
+            f"is outside --stiffness-min/--stiffness-max [{lo:g}, {hi:g}]",
+        )
+    if a.free_squat is not None and not 0 <= a.free_squat[0] < a.free_squat[1]:
+        raise ParameterError("--free-squat", a.free_squat, "needs 0 <= KNEE_MIN_DEG < KNEE_MAX_DEG")
+
+
+#: library field → the flag that sets it
+FIELDS = {
+    "lead_time_s": "--lead-time",
+    "impact_duration_s": "--impact-duration",
+    "torque_limit_Nm": "--torque-limit",
+    "ankle_torque_limit_Nm": "--ankle-torque-limit",
+    "supply_voltage_V": "--supply-voltage",
+    "friction_coefficient": "--friction",
+    "nodes": "--nodes",
+    "damping_N_s_per_m": "--damping",
+    "activation_time_s": "--activation-time",
+}
+
+
+def _progress_printer(a: argparse.Namespace, t0: float):
+    """A ``progress(text)`` callback printing ``[12.3 s] text`` on a terminal (else None)."""
+    if a.no_progress or not sys.stderr.isatty():
+        return None
+
+    def say(text: str) -> None:
+        print(f"[{time.perf_counter() - t0:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    return say
 
 
 def _solve(a: argparse.Namespace) -> int:
@@ -196,6 +279,9 @@ def _solve(a: argparse.Namespace) -> int:
     base, layouts, leg = setup.settings, setup.layouts, setup.leg
     failed, mesh = None, None
     t0 = time.perf_counter()
+    say = _progress_printer(a, t0)
+    if say is not None:
+        say(f"solving {len(layouts)} layouts ({', '.join(layouts)}) from several starts each")
     try:
         sol, table = solve_jump(
             base,
@@ -203,9 +289,15 @@ def _solve(a: argparse.Namespace) -> int:
             workers=a.workers,
             compiled=a.compile,
             stiffness_guesses=setup.stiffness_guesses_N_per_m,
+            progress=say,
         )
         sol, mesh = refine_jump(
-            leg, sol, a.mesh_tol, a.max_refinements, wall_s=time.perf_counter() - t0
+            leg,
+            sol,
+            a.mesh_tol,
+            a.max_refinements,
+            wall_s=time.perf_counter() - t0,
+            progress=say,
         )
     except OcpError as exc:
         failed, sol, table = exc, exc.solution, []
@@ -307,4 +399,5 @@ def _land(a: argparse.Namespace) -> int:
 
 def run(a: argparse.Namespace) -> int:
     """Run ``solve`` or ``land``."""
-    return _solve(a) if a.command == "solve" else _land(a)
+    with flags_named(a, FIELDS):
+        return _solve(a) if a.command == "solve" else _land(a)

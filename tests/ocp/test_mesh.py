@@ -11,7 +11,7 @@ def test_bad_mesh_flags_exit_2_naming_the_flag(tmp_path, capsys):
     for flag, value in (("--mesh-tol", "0"), ("--mesh-tol", "nan"), ("--max-refinements", "-1")):
         assert main(["solve", flag, value, "--out", str(out)]) == 2
         err = capsys.readouterr().err
-        assert "jumpctl: error:" in err and flag in err
+        assert "error:" in err and flag in err and "Traceback" not in err
         assert not out.exists()
 
 
