@@ -63,7 +63,6 @@ def _view(a: argparse.Namespace) -> int:
 
     from jumpctl.viewer.meshcat_viewer import JumpViewer, load_checked
 
-    summary, arrays = load_checked(a.result, a.model)
     if a.speed <= 0:
         raise ParameterError("--speed", a.speed, "must be > 0")
     if a.fps <= 0:
@@ -81,6 +80,7 @@ def _view(a: argparse.Namespace) -> int:
             parent = parent.parent
         if not parent.is_dir():
             raise ParameterError("--html", str(a.html), f"{parent} is a file, not a directory")
+    summary, arrays = load_checked(a.result, a.model)
     from jumpctl.viewer.meshcat_viewer import MODEL_URDFS
 
     ghost = None
