@@ -11,13 +11,13 @@ import argparse
 import json
 import signal
 import sys
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 
 from jumpctl import __version__
 from jumpctl.cli import human, optimal, validate, viewing
 from jumpctl.cli import simulate as simulate_cmd
+from jumpctl.cli.common import INTERRUPTED
 from jumpctl.exceptions import JumpctlError, ParameterError, SimulationError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.resultdir import staged
@@ -47,7 +47,7 @@ STAGED_KINDS = {
     "analyze": "analyze",
 }
 
-_interrupted = threading.Event()
+_interrupted = INTERRUPTED
 
 
 def _on_sigint(signum, frame) -> None:

@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import importlib
 import math
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,8 @@ from jumpctl.model.human import HumanLink, HumanSubject
 
 __all__ = [
     "finite",
+    "INTERRUPTED",
+    "stop_if_interrupted",
     "add_actuator_flags",
     "add_friction_flag",
     "add_out_flag",
@@ -28,6 +31,17 @@ __all__ = [
     "flags_named",
     "nonnegative_int",
 ]
+
+#: set by the dispatcher's SIGINT handler: a solver that swallowed Ctrl-C (CasADi turns it into
+#: a failed solve) is recognised by it, and the command stops instead of reporting a failure
+INTERRUPTED = threading.Event()
+
+
+def stop_if_interrupted() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed while a library call ran."""
+    if INTERRUPTED.is_set():
+        raise KeyboardInterrupt
+
 
 _SUBJECT = HumanSubject()
 _LINK = HumanLink()

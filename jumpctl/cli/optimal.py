@@ -17,6 +17,7 @@ from jumpctl.cli.common import (
     flags_named,
     nonnegative_int,
     positive_int,
+    stop_if_interrupted,
 )
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import write_result
@@ -300,7 +301,9 @@ def _solve(a: argparse.Namespace) -> int:
             progress=say,
         )
     except OcpError as exc:
+        stop_if_interrupted()
         failed, sol, table = exc, exc.solution, []
+    stop_if_interrupted()
     rep = replay(leg, sol)
     summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
     summary["mesh"] = mesh
@@ -372,6 +375,7 @@ def _land(a: argparse.Namespace) -> int:
         )
         summary, arrays = jump.summary, jump.arrays
     out_summary, out_arrays, sol = land_jump(leg, summary, arrays, settings, a.lead_time)
+    stop_if_interrupted()
     write_npz_atomic(Path(a.out) / "landing_solution.npz", solution_arrays(sol))
     if urdf is not None:  # the viewer draws a human result from its own URDF
         from jumpctl.io.atomic import atomic_write_text

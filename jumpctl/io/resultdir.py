@@ -4,9 +4,10 @@ A run writes its files into a staging directory beside the target (``.NAME.stagi
 renames it into place as its last step — an atomic exchange where the kernel offers it
 (``renameat2(RENAME_EXCHANGE)``, Linux ≥ 3.15), else two renames — so the target holds either
 the previous result or the new one, never a mix, and a failed, interrupted or killed run
-leaves the previous result untouched. An exclusive lock (``fcntl.flock`` on the target directory
-itself) refuses a second writer while the first runs; staging directories left by a killed
-run are removed by the next one. A directory that holds another
+leaves the previous result untouched. An exclusive lock (``fcntl.flock``, on the run's own staging
+directory, or on the target directory for a run that writes in place) refuses a second writer
+while the first runs; staging directories left by a killed run (nobody holds their lock) are
+removed by the next one. A directory that holds another
 kind of result (or files that are no jumpctl result at all) is refused unless the caller
 asks to replace it (``force``), and then it is replaced whole.
 
@@ -114,24 +115,54 @@ def _check_target(out: Path, kind: str, force: bool, flag: str) -> str | None:
     return have
 
 
-def _clear_stale(out: Path) -> None:
-    """Remove staging directories of runs whose process is gone (killed with ``kill -9``)."""
-    for p in out.parent.glob(f".{out.name}.staging-*"):
+_BUSY = "another jumpctl run is writing into it; wait for it to end"
+
+
+def _try_lock(fd: int) -> bool:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _check_others(out: Path, own: Path | None = None, probe_out: bool = True) -> None:
+    """Refuse if another run holds ``out`` or one of its staging directories.
+
+    A staging directory nobody holds belongs to a run that was killed (``kill -9``): it is
+    removed.
+
+    Raises:
+        OutputError: another run is writing into ``out``.
+    """
+    if probe_out and out.is_dir():
+        fd = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
         try:
-            pid = int(p.name.rsplit("-", 2)[-2])
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            shutil.rmtree(p, ignore_errors=True)
-        except (ValueError, IndexError, PermissionError, OSError):
+            if not _try_lock(fd):
+                raise OutputError(str(out), _BUSY)
+        finally:
+            os.close(fd)  # released at once: only a probe
+    for p in out.parent.glob(f".{out.name}.staging-*"):
+        if own is not None and p == own:
             continue
+        try:
+            fd = os.open(p, os.O_RDONLY | os.O_DIRECTORY)
+        except OSError:
+            continue
+        try:
+            if not _try_lock(fd):
+                raise OutputError(str(out), _BUSY)
+            shutil.rmtree(p, ignore_errors=True)  # a killed run's
+        finally:
+            os.close(fd)
 
 
 @contextlib.contextmanager
 def _lock(out: Path) -> Iterator[None]:
     """Hold an exclusive ``flock`` on the directory ``out`` (created empty if missing).
 
-    No lock file: the directory itself is locked, and a directory this call created is
-    removed again if it is still empty when the lock is released (a run that failed).
+    For runs that write in place (sweeps). No lock file: the directory itself is locked, and a
+    directory this call created is removed again if it is still empty at the end.
     """
     created = not out.exists()
     try:
@@ -140,12 +171,9 @@ def _lock(out: Path) -> Iterator[None]:
     except OSError as exc:
         raise OutputError(str(out), exc.strerror or str(exc)) from exc
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError as exc:
-            raise OutputError(
-                str(out), "another jumpctl run is writing into it; wait for it to end"
-            ) from exc
+        if not _try_lock(fd):
+            raise OutputError(str(out), _BUSY)
+        _check_others(out, probe_out=False)  # staged writers hold their staging directories
         yield
     finally:
         os.close(fd)  # releases the lock
@@ -240,23 +268,28 @@ def staged(
     """
     out = Path(out)
     have = _check_target(out, kind, force, flag)
-    with _lock(out):
-        try:
-            _clear_stale(out)
-            path = Path(
-                tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-{os.getpid()}-")
-            )
-        except OSError as exc:
-            raise OutputError(str(out), exc.strerror or str(exc)) from exc
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        path = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.staging-"))
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError as exc:
+        raise OutputError(str(out), exc.strerror or str(exc)) from exc
+    # the run holds its own staging directory; others find it and are refused. Nothing is
+    # created at ``out`` itself until the commit, so a killed run leaves no empty directory
+    # there (its staging directory is removed by the next run).
+    try:
+        _try_lock(fd)
+        _check_others(out, own=path)
         stage = Staged(path, out, have)
-        try:
-            yield stage
-            if stage.path.exists():
-                stage.commit()
-        except OSError as exc:
-            shutil.rmtree(path, ignore_errors=True)
-            where = exc.filename or out
-            raise OutputError(str(where), exc.strerror or str(exc)) from exc
-        except BaseException:
-            shutil.rmtree(path, ignore_errors=True)
-            raise
+        yield stage
+        if stage.path.exists():
+            stage.commit()
+    except OSError as exc:
+        shutil.rmtree(path, ignore_errors=True)
+        where = exc.filename or out
+        raise OutputError(str(where), exc.strerror or str(exc)) from exc
+    except BaseException:
+        shutil.rmtree(path, ignore_errors=True)
+        raise
+    finally:
+        os.close(fd)

@@ -127,7 +127,7 @@ def test_kill_9_of_solve_leaves_no_worker_burning_cpu(tmp_path):
     while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers), workers
-    assert not (tmp_path / "s").exists()
+    assert not (tmp_path / "s").exists()  # only a staging directory, removed by the next run
 
 
 @pytest.mark.slow
@@ -136,9 +136,11 @@ def test_ctrl_c_during_the_landing_solve_is_130_and_one_line(tmp_path):
     proc = subprocess.Popen(
         [*CLI, "land", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
-    time.sleep(6.0)  # past the simulated jump, inside the CasADi set-up or IPOPT
+    time.sleep(6.0)  # past the simulated jump, inside the CasADi set-up or IPOPT (CasADi may
+    # print its own one-line warning about the interrupt; jumpctl prints one line)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    ours = [line for line in err.splitlines() if line.startswith("jumpctl")]
+    assert "Traceback" not in err and ours == ["jumpctl: interrupted; nothing was written"], err
     assert sorted(p.name for p in tmp_path.iterdir()) == []

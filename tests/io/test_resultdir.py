@@ -3,7 +3,6 @@
 import json
 import multiprocessing as mp
 import os
-import time
 
 import numpy as np
 import pytest
@@ -138,20 +137,58 @@ def test_a_second_writer_is_refused_while_the_first_runs(tmp_path):
         pass
 
 
-def test_stale_staging_of_a_killed_run_is_removed(tmp_path):
+def _hold_staging(path, started, release):
+    import fcntl
+
+    fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    started.set()
+    release.wait(30)
+    os.close(fd)
+
+
+def test_stale_staging_of_a_killed_run_is_removed_a_live_one_refuses(tmp_path):
     out = tmp_path / "run"
-    ctx = mp.get_context("fork")
-    dead = ctx.Process(target=time.sleep, args=(0,))
-    dead.start()
-    dead.join()
-    stale = tmp_path / f".run.staging-{dead.pid}-abc123"
+    stale = tmp_path / ".run.staging-killed"
     stale.mkdir()
     (stale / "summary.json").write_text("{}")
-    mine = tmp_path / f".run.staging-{os.getpid()}-live00"  # a live process's: kept
-    mine.mkdir()
     with staged(out, "simulate") as st:
         _simulate_like(st.path)
-    assert not stale.exists() and mine.exists()
+    assert not stale.exists()
+    live = tmp_path / ".run.staging-live"
+    live.mkdir()
+    ctx = mp.get_context("fork")
+    started, release = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold_staging, args=(live, started, release))
+    holder.start()
+    try:
+        assert started.wait(30)
+        with pytest.raises(OutputError, match="another jumpctl run"), staged(out, "simulate"):
+            pass
+        with pytest.raises(OutputError, match="another jumpctl run"), claim(out, "simulate"):
+            pass
+        assert live.exists()
+    finally:
+        release.set()
+        holder.join(30)
+
+
+def test_a_killed_run_leaves_nothing_at_out(tmp_path):
+    out = tmp_path / "new"
+    ctx = mp.get_context("fork")
+
+    def run_and_die():
+        with staged(out, "simulate") as st:
+            _simulate_like(st.path)
+            os._exit(9)  # as kill -9: no cleanup at all
+
+    p = ctx.Process(target=run_and_die)
+    p.start()
+    p.join(30)
+    assert not out.exists()  # only a staging directory, which the next run removes
+    with staged(out, "simulate") as st:
+        _simulate_like(st.path)
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["new"]
 
 
 @pytest.mark.parametrize(
