@@ -10,6 +10,7 @@ own in-process state; the file is written atomically, so concurrent writers agre
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import threading
 from pathlib import Path
@@ -35,7 +36,10 @@ def _urdf(subject: HumanSubject, cache_dir: Path) -> tuple[Path, str]:
     urdf = build_human_urdf(HumanDescription.from_subject(subject))
     text = urdf.write_xml_string()
     text = text.decode() if isinstance(text, bytes) else text
-    path = cache_dir / f"{urdf.robot.name}.urdf"
+    # content-addressed: another process (another version of jumpctl, another anthropometry)
+    # writing the same subject's URDF never changes the file this one reads
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    path = cache_dir / f"{urdf.robot.name}-{digest}.urdf"
     if not path.is_file() or path.read_text() != text:
         atomic_write_text(path, text)
     return path, text
