@@ -7,10 +7,12 @@ needs to fix the input (the offending field and value, the file, the solver stat
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "require_finite",
     "JumpctlError",
     "ParameterError",
     "ModelError",
@@ -22,6 +24,23 @@ __all__ = [
     "ViewerError",
     "OcpError",
 ]
+
+
+def require_finite(obj: Any, names: tuple[str, ...], minimum: float | None = 0.0,
+                   strict: bool = True) -> None:  # fmt: skip
+    """Raise a :class:`ParameterError` for the first attribute of ``obj`` out of range.
+
+    Each attribute must be a finite real number, and above ``minimum`` (``strict``) or at least
+    ``minimum`` (None: any finite number). For the ``__post_init__`` of parameter dataclasses.
+    """
+    for name in names:
+        v = getattr(obj, name)
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if ok and minimum is not None:
+            ok = v > minimum if strict else v >= minimum
+        if not ok:
+            bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+            raise ParameterError(name, v, f"must be a finite number{bound}")
 
 
 class JumpctlError(Exception):

@@ -39,7 +39,6 @@ After a heel strike the same law runs in the flat-foot model (coordinates ankle,
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -47,7 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 from jumpctl.control.schur import passive_acceleration_map
-from jumpctl.exceptions import ParameterError, SimulationError
+from jumpctl.exceptions import ParameterError, SimulationError, require_finite
 from jumpctl.model.dynamics import terms, whole_body_com
 from jumpctl.model.leg import Contact, LegModel
 
@@ -72,10 +71,7 @@ class CogControllerParams:
     knee_hip_ratio: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in ("kp", "kd", "knee_hip_ratio"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ParameterError(f, v, "must be a finite number")
+        require_finite(self, ("kp", "kd", "knee_hip_ratio"), minimum=None)
         if self.kp < 0 or self.kd < 0:
             raise ParameterError("kp/kd", (self.kp, self.kd), "gains must be >= 0")
 

@@ -15,7 +15,7 @@ import pinocchio as pin
 from scipy.optimize import brentq
 
 from jumpctl.control.cog import Trajectory1D
-from jumpctl.exceptions import ParameterError
+from jumpctl.exceptions import ParameterError, require_finite
 from jumpctl.model.dynamics import whole_body_com
 from jumpctl.model.leg import Contact, LegModel
 
@@ -100,10 +100,7 @@ class CmjProfile:
     final_offset_m: float = 0.05
 
     def __post_init__(self) -> None:
-        for f in ("depth_m", "descent_s", "ascent_s"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f, v, "must be a finite number > 0")
+        require_finite(self, ("depth_m", "descent_s", "ascent_s"))
         if not (0 <= self.final_offset_m < self.depth_m):
             raise ParameterError("final_offset_m", self.final_offset_m, "must be in [0, depth_m)")
 

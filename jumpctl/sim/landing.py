@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from jumpctl.exceptions import ParameterError
+from jumpctl.exceptions import ParameterError, require_finite
 from jumpctl.model.actuators import ActuatorSet, default_actuators
 from jumpctl.model.dynamics import com_state
 from jumpctl.model.impact import toe_impact
@@ -71,14 +71,8 @@ class LandingConfig:
     rest_duration_s: float = 0.1
 
     def __post_init__(self) -> None:
-        for name in ("friction_coefficient", "control_rate_Hz", "max_time_s"):
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val > 0):
-                raise ParameterError(name, val, "must be a finite number > 0")
-        for name in ("rest_speed_rad_per_s", "rest_duration_s"):
-            val = getattr(self, name)
-            if not (math.isfinite(val) and val >= 0):
-                raise ParameterError(name, val, "must be a finite number >= 0")
+        require_finite(self, ("friction_coefficient", "control_rate_Hz", "max_time_s"))
+        require_finite(self, ("rest_speed_rad_per_s", "rest_duration_s"), strict=False)
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise ParameterError("substeps", self.substeps, "must be an integer >= 1")
 

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from scipy import interpolate, optimize, signal
 
-from jumpctl.exceptions import ParameterError
+from jumpctl.exceptions import ParameterError, require_finite
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable
 from jumpctl.study.csvdata import write_columns
@@ -82,10 +82,9 @@ class AnalyticJump:
     gravity_mps2: float = 9.81
 
     def __post_init__(self) -> None:
-        for f in ("body_mass_kg", "flight_height_m", "quiet_s", "after_s", "gravity_mps2"):
-            v = getattr(self, f)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f, v, "must be a finite number > 0")
+        require_finite(
+            self, ("body_mass_kg", "flight_height_m", "quiet_s", "after_s", "gravity_mps2")
+        )
         if not 0.05 <= self.flight_height_m <= 0.6:
             raise ParameterError("flight_height_m", self.flight_height_m, "must be 0.05-0.6 m")
         if self.quiet_s < 0.6:

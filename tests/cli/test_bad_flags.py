@@ -1,12 +1,10 @@
 """Flags that cannot mean what was written, per command: exit 2, the flag named, nothing written."""
 
-import os
 import signal
 import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import pytest
 
@@ -88,46 +86,6 @@ def test_a_broken_executor_is_refused_before_the_sweep(tmp_path, capsys, monkeyp
     err = capsys.readouterr().err
     assert "--executor" in err and text in err and "Traceback" not in err, err
     assert not out.exists()
-
-
-def _children(pid: int) -> list[int]:
-    kids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            kids.append(int(stat.parent.name))
-    return kids
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-@pytest.mark.slow
-def test_kill_9_of_solve_leaves_no_worker_burning_cpu(tmp_path):
-    proc = subprocess.Popen(
-        [*CLI, "solve", "--workers", "2", "--out", str(tmp_path / "s")],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    t0 = time.monotonic()
-    while len(_children(proc.pid)) < 2 and time.monotonic() - t0 < 120:
-        time.sleep(0.1)
-    workers = _children(proc.pid)
-    assert len(workers) >= 2
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=10)
-    t0 = time.monotonic()
-    while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
-        time.sleep(0.1)
-    assert not any(_alive(w) for w in workers), workers
-    assert not (tmp_path / "s").exists()  # only a staging directory, removed by the next run
 
 
 @pytest.mark.slow

@@ -120,6 +120,21 @@ def test_kill_9_of_a_sweep_leaves_no_worker_behind(tmp_path):
 
 
 @pytest.mark.slow
+def test_kill_9_of_solve_leaves_no_worker_burning_cpu(tmp_path):
+    proc = subprocess.Popen(
+        [*CLI, "solve", "--workers", "2", "--out", str(tmp_path / "s")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    assert _wait_for(lambda: len(_children(proc.pid)) >= 2, 120)
+    workers = _children(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert _wait_for(lambda: not any(_alive(w) for w in workers), 10.0), workers
+    assert not (tmp_path / "s").exists()  # only a staging directory, removed by the next run
+
+
+@pytest.mark.slow
 def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen(
