@@ -99,7 +99,9 @@ def test_controller_jump_open_loop_matches_the_project(tmp_path):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the optimum needs more friction than mu between nodes until issue 11 lands",
+    reason="measured after issue 11's path rows: the refined optimum (0.66 s of stance) "
+    "replayed open-loop drifts, MuJoCo 0.2942 m against the project's 0.5222 m (-43.7 %), toe "
+    "slip 2.5 mm; tracked it is -0.96 % with 0.87 mm slip (jumpctl validate on jumpctl solve)",
 )
 def test_default_optimum_open_loop_jumps_like_the_project_replay(tmp_path):
     from jumpctl.cli import main
