@@ -103,9 +103,7 @@ def test_a_result_another_run_is_writing(result, capsys):
 
 
 def test_bad_mode_and_missing_directory(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["validate", str(tmp_path), "--mode", "closed"])
-    assert exc.value.code == 2
+    assert main(["validate", str(tmp_path), "--mode", "closed"]) == 2  # argparse's status
     assert "--mode" in capsys.readouterr().err
     _fails(["validate", str(tmp_path / "nope")], capsys, "nope", "not found")
 
