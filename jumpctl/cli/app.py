@@ -17,7 +17,7 @@ from pathlib import Path
 from jumpctl import __version__
 from jumpctl.cli import human, optimal, validate, viewing
 from jumpctl.cli import simulate as simulate_cmd
-from jumpctl.cli.common import INTERRUPTED
+from jumpctl.cli.common import INTERRUPTED, stop_if_interrupted
 from jumpctl.exceptions import JumpctlError, ParameterError, SimulationError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.resultdir import staged
@@ -47,11 +47,9 @@ STAGED_KINDS = {
     "analyze": "analyze",
 }
 
-_interrupted = INTERRUPTED
-
 
 def _on_sigint(signum, frame) -> None:
-    _interrupted.set()
+    INTERRUPTED.set()
     raise KeyboardInterrupt
 
 
@@ -74,8 +72,7 @@ def _run(args: argparse.Namespace, family) -> int:
     with staged(args.out, kind, force=args.force) as stage:
         args.out = stage.path
         rc = family.run(args)
-        if _interrupted.is_set():  # a solver that swallowed Ctrl-C and returned
-            raise KeyboardInterrupt
+        stop_if_interrupted()  # a solver that swallowed Ctrl-C and returned
         if rc in (0, 1):  # 1: a solve that saved its best iterate, marked not optimal
             _mark_kind(stage.path, kind)
         else:
@@ -91,7 +88,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # argparse: --help (0) or a malformed flag (2, message printed)
         return int(exc.code or 0)
-    _interrupted.clear()
+    INTERRUPTED.clear()
     previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
         for family in (simulate_cmd, optimal, viewing, human, validate):
@@ -103,7 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\njumpctl: interrupted{hint}; nothing was written", file=sys.stderr)
         return 130
     except (SystemError, RuntimeError):
-        if _interrupted.is_set():  # CasADi turns a Ctrl-C inside its C++ into these
+        if INTERRUPTED.is_set():  # CasADi turns a Ctrl-C inside its C++ into these
             print("\njumpctl: interrupted; nothing was written", file=sys.stderr)
             return 130
         raise

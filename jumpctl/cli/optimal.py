@@ -163,7 +163,7 @@ def add_parsers(sub) -> None:
     )
     add_actuator_flags(la, ankle=False)
     add_friction_flag(la)
-    la.add_argument("--max-iter", type=int, default=1000, help="IPOPT iteration limit")
+    la.add_argument("--max-iter", type=positive_int, default=1000, help="IPOPT iteration limit")
     add_out_flag(la, "runs/land", "result (the whole jump cycle)")
 
 
@@ -174,8 +174,6 @@ def prepare(a: argparse.Namespace) -> None:
         ParameterError: a value that cannot mean what was written, named by its flag.
     """
     if a.command != "solve":
-        if a.max_iter is not None and a.max_iter < 1:
-            raise ParameterError("--max-iter", a.max_iter, "must be >= 1")
         return
     from jumpctl.ocp.jump import LAYOUTS
 

@@ -52,6 +52,7 @@ from jumpctl.sim.summary import (
     max_abs_torque_Nm,
     net_work_J,
     positive_work_J,
+    require_engaged,
     stance_mask,
 )
 
@@ -422,15 +423,8 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
     phase = np.asarray(log["phase"])
     g = leg.gravity_mps2
     to = ev["takeoff"]
-    if cfg.link is not None and ev["activation_time_s"] is None:
-        act = cfg.activation
-        name, value = (
-            ("activation_time_s", act.time_s)
-            if act.time_s is not None
-            else ("activation_knee_angle_rad", act.knee_angle_rad)
-        )
-        when = f"take-off at {to['t']:.4f} s" if to else "the end of the run"
-        raise ParameterError(name, value, f"the link would engage after {when}")
+    if cfg.link is not None:
+        require_engaged(cfg.activation, ev["activation_time_s"], to)
     z0 = float(com[0, 1])
     if to is not None:
         z_to, vz = float(to["com"][1]), float(to["vcom"][1])

@@ -83,6 +83,28 @@ def ballistic_flight(z_m: float, vz_mps: float, gravity_mps2: float) -> tuple[fl
     return rise, z_m + rise
 
 
+def require_engaged(activation, activation_time_s: float | None, takeoff: dict | None) -> None:
+    """Refuse a run whose link was to engage but never did (the instant came after take-off).
+
+    Args:
+        activation: The run's :class:`~jumpctl.model.link.Activation`.
+        activation_time_s: When the link engaged [s] (None: never).
+        takeoff: The take-off event (``{"t": ...}``) or None.
+
+    Raises:
+        ParameterError: naming the activation field and its value.
+    """
+    if activation_time_s is not None:
+        return
+    field_name, value = (
+        ("activation_time_s", activation.time_s)
+        if activation.time_s is not None
+        else ("activation_knee_angle_rad", activation.knee_angle_rad)
+    )
+    when = f"take-off at {takeoff['t']:.4f} s" if takeoff is not None else "the end of the run"
+    raise ParameterError(field_name, value, f"the link would engage after {when}")
+
+
 def stance_mask(phase: np.ndarray) -> np.ndarray:
     """Rows on the ground before any touchdown (flat foot or toe pivot)."""
     return (phase == Contact.FLAT_FOOT) | (phase == Contact.TOE_PIVOT)
@@ -204,14 +226,7 @@ def summarize(leg, cfg, log, ev, diag, strict_activation: bool = True) -> dict:
     stance = stance_mask(phase)
     link_never_engaged = cfg.link is not None and ev["activation_time_s"] is None
     if link_never_engaged and strict_activation:
-        act = cfg.activation
-        field_name, value = (
-            ("activation_time_s", act.time_s)
-            if act.time_s is not None
-            else ("activation_knee_angle_rad", act.knee_angle_rad)
-        )
-        when = f"take-off at {to['t']:.4f} s" if to is not None else "the end of the run"
-        raise ParameterError(field_name, value, f"the link would engage after {when}")
+        require_engaged(cfg.activation, None, to)
     s = {
         "model": "biarticular_leg",
         "urdf": str(leg.urdf_path.name),
