@@ -66,6 +66,18 @@ def _add_engagement_flag(p) -> None:
     )
 
 
+def _add_gastrocnemius_flag(p) -> None:
+    p.add_argument(
+        "--gastrocnemius",
+        choices=("isometric", "hill"),
+        default="isometric",
+        help="the gastrocnemius after activation: isometric (default; the chapter's eq. 1, a "
+        "spring k_GA locked at activation in series with k_AT) or hill (a Hill fibre of Geyer "
+        "& Herr 2010 in series with k_AT, activated at the activation instant; departs from "
+        "the chapter, k_GA and damping unused)",
+    )
+
+
 def _add_soleus_flag(p, tasks: bool = False) -> None:
     help_ = (
         "add a soleus at the ankle after activation (Hill torque generator, Geyer & Herr "
@@ -106,6 +118,7 @@ def add_parsers(sub) -> None:
     _add_engagement_flag(s)
     _add_toe_pivot_flag(s)
     _add_soleus_flag(s)
+    _add_gastrocnemius_flag(s)
     add_out_flag(s, "runs/human")
 
     y = sub.add_parser(
@@ -209,6 +222,7 @@ def add_parsers(sub) -> None:
     _add_engagement_flag(a)
     _add_toe_pivot_flag(a)
     _add_soleus_flag(a, tasks=True)
+    _add_gastrocnemius_flag(a)
     add_out_flag(a, None, "analysis")
 
     w = sub.add_parser("sweep", help="activation x tendon-stiffness study (Fig. 4)")
@@ -368,6 +382,7 @@ def run(a: argparse.Namespace) -> int:
             activation=act,
             link_engagement=a.link_engagement,
             soleus=SOLEUS if a.soleus else None,
+            gastrocnemius=a.gastrocnemius,
         )
         res = simulate_human(cfg)
         leg = human_leg(subj)
@@ -447,6 +462,7 @@ def run(a: argparse.Namespace) -> int:
                 link_engagement=a.link_engagement,
                 toe_pivot=a.toe_pivot,
                 soleus=a.soleus,
+                gastrocnemius=a.gastrocnemius,
             )
         for step in s["skipped"]:
             print(f"jumpctl analyze: skipped {step}", file=sys.stderr)

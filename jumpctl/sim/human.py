@@ -62,8 +62,10 @@ from jumpctl.model.human import (
 )
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import Activation
+from jumpctl.model.link import Activation, LinkParams, LinkState
+from jumpctl.model.muscle import GASTROCNEMIUS, HillMuscle, tendon_slack_length_m
 from jumpctl.sim import hybrid
+from jumpctl.sim.human_muscle import MuscleTendon
 from jumpctl.sim.human_start import (
     CmjProfile,
     SampledTrajectory,
@@ -91,6 +93,7 @@ __all__ = [
     "StartPosture",
     "HumanJumpConfig",
     "LINK_ENGAGEMENTS",
+    "GASTROCNEMIUS_MODELS",
     "human_leg",
     "start_posture",
     "simulate_human",
@@ -101,6 +104,9 @@ __all__ = [
 
 #: How the link engages at activation (see the module docstring).
 LINK_ENGAGEMENTS = ("handover", "slack")
+#: How the gastrocnemius is modelled after activation: the chapter's locked spring k_GA
+#: (``"isometric"``) or a Hill fibre (``"hill"``, :mod:`jumpctl.sim.human_muscle`).
+GASTROCNEMIUS_MODELS = ("isometric", "hill")
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,12 @@ class HumanJumpConfig:
             flexion speed, times its activation since the activation instant].
         y_a_ref: With ``soleus`` only: a reference of the ankle height y_A(t) [m] (a measured
             ankle marker) that becomes the soleus's task instead of x_T.
+        gastrocnemius: ``"isometric"`` (default, the chapter's eq. 1: k_GA, b and k_AT in
+            series, locked at activation) or ``"hill"`` (an option that departs from it: the
+            Hill fibre ``gastrocnemius_muscle`` in series with the tendon k_AT, activated at
+            the activation instant; k_GA and b unused; :mod:`jumpctl.sim.human_muscle`).
+        gastrocnemius_muscle: The fibre of the ``"hill"`` option
+            (default :data:`jumpctl.model.muscle.GASTROCNEMIUS`, Geyer & Herr 2010).
     """
 
     subject: HumanSubject = field(default_factory=HumanSubject)
@@ -151,8 +163,20 @@ class HumanJumpConfig:
     link_engagement: str = "handover"
     soleus: HillTorqueGenerator | None = None
     y_a_ref: Trajectory1D | None = None
+    gastrocnemius: str = "isometric"
+    gastrocnemius_muscle: HillMuscle = GASTROCNEMIUS
 
     def __post_init__(self) -> None:
+        if self.gastrocnemius not in GASTROCNEMIUS_MODELS:
+            raise ParameterError(
+                "gastrocnemius", self.gastrocnemius, f"must be one of {GASTROCNEMIUS_MODELS}"
+            )
+        if not isinstance(self.gastrocnemius_muscle, HillMuscle):
+            raise ParameterError(
+                "gastrocnemius_muscle", self.gastrocnemius_muscle, "must be a HillMuscle"
+            )
+        if self.gastrocnemius == "hill" and self.link is None:
+            raise ParameterError("gastrocnemius", "hill", "needs the link (--no-link given)")
         if self.soleus is not None and not isinstance(self.soleus, HillTorqueGenerator):
             raise ParameterError("soleus", self.soleus, "must be a HillTorqueGenerator or None")
         if self.soleus is not None and self.link is None:
@@ -185,14 +209,36 @@ class _HumanPlant(Plant):
 
     def __init__(self, leg: LegModel, cfg: HumanJumpConfig) -> None:
         springs = tuple(PASSIVE_SPRINGS.values()) if cfg.passive_joints else None
-        super().__init__(
-            leg,
-            cfg.link.link_params() if cfg.link is not None else None,
-            springs,
-            spring_scale=_LEGS,
-            drive_all_dofs=True,
-        )
+        hill = cfg.link is not None and cfg.gastrocnemius == "hill"
+        if cfg.link is None:
+            params = None
+        elif hill:  # the tendon alone is the spring; the fibre is a state (MuscleTendon)
+            params = LinkParams(cfg.link.k_at_N_per_m, 0.0)
+        else:
+            params = cfg.link.link_params()
+        super().__init__(leg, params, springs, spring_scale=_LEGS, drive_all_dofs=True)
         self.passive = cfg.passive_joints
+        self.mtu: MuscleTendon | None = None
+        if hill:
+            m = cfg.gastrocnemius_muscle
+            q_ref = np.array([m.reference_ankle_dorsiflexion_rad, m.reference_knee_flexion_rad, 0])
+            l_ref = super().link_state(Contact.FLAT_FOOT, q_ref, np.zeros(3)).length_m
+            self.mtu = MuscleTendon(m, cfg.link.k_at_N_per_m, tendon_slack_length_m(m, l_ref))
+
+    def link_geometry(self, contact: Contact, q, v) -> tuple[float, float, np.ndarray]:
+        """|BC| [m], its rate [m/s] and ∂|BC|/∂q at (q, v)."""
+        ls = super().link_state(contact, q, v)
+        return ls.length_m, ls.rate_m_per_s, ls.length_jacobian
+
+    def link_state(self, contact: Contact, q, v) -> LinkState:
+        """The link's state; with the Hill gastrocnemius its tension is the tendon's."""
+        ls = super().link_state(contact, q, v)
+        mtu = self.mtu
+        if mtu is None or not mtu.engaged or self.rest_length_m is None:
+            return ls
+        t = mtu.tension_N(ls.length_m)
+        dL = ls.length_jacobian
+        return LinkState(ls.length_m, ls.rate_m_per_s, t, dL, -t * dL, ls.b_world, ls.c_world)
 
     def known_force(self, contact: Contact, q, v) -> tuple[np.ndarray, object, np.ndarray]:
         nb = self.leg.n_base(contact)
@@ -210,6 +256,15 @@ class _HumanPlant(Plant):
 
 
 _KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m", "toe_torque_Nm")
+#: Extra channels of the Hill gastrocnemius option: fibre length [m] (NaN before engagement),
+#: activation [-], and the accumulated tendon work on the skeleton and fibre work on the
+#: tendon since engagement [J].
+_HILL_KEYS = (
+    "gastrocnemius_fibre_length_m",
+    "gastrocnemius_activation",
+    "gastrocnemius_link_work_J",
+    "gastrocnemius_fibre_work_J",
+)
 
 
 class _LinkEngagement(hybrid.LinkActivation):
@@ -240,6 +295,19 @@ class _LinkEngagement(hybrid.LinkActivation):
             p.rest_length_m = ls.length_m - stretch
         else:  # eq. (1) as written: BC₀ = |BC| now (set by the base class)
             t0 = stretch = 0.0
+        if p.mtu is not None:
+            # the Hill gastrocnemius: the isometric fibre state that carries T₀ (module
+            # docstring of jumpctl.sim.human_muscle); the tendon's stretch follows from it
+            eng = p.mtu.engage(ls.length_m, t0)
+            stretch = eng["tension_N"] / k
+            p.rest_length_m = ls.length_m - stretch  # informational: the tendon's force is
+            # computed from the fibre state
+            sc.ev["gastrocnemius_engagement"] = eng
+            sc.ev["gastrocnemius_k_N_per_m"] = p.mtu.k
+            sc.ev["gastrocnemius_slack_length_m"] = p.mtu.ls
+            sc.ev["gastrocnemius_passive_energy_at_engagement_J"] = p.mtu.muscle.passive_energy_J(
+                eng["fibre_length_m"]
+            )
         sc.ev["ankle_moment_before_activation_Nm"] = q2
         sc.ev["link_pretension_N"] = t0
         sc.ev["link_prestretch_energy_J"] = 0.5 * k * stretch**2
@@ -273,7 +341,7 @@ def human_prefix(cfg: HumanJumpConfig, leg: LegModel | None = None) -> HumanPref
     (:func:`simulate_human` with ``prefix=``): before its activation a run is identical to it.
     """
     leg = leg or human_leg(cfg.subject)
-    cfg_no = replace(cfg, link=None, simulate_flight=False)
+    cfg_no = replace(cfg, link=None, simulate_flight=False, gastrocnemius="isometric")
     log, ev, states = _run(leg, cfg_no, keep_states=True)
     return HumanPrefix(len(states), states, log, ev["toe_torques"])
 
@@ -320,7 +388,7 @@ class _HumanJump(Scenario):
         self.leg, self.cfg, self.keep_states, self.ctrl = leg, cfg, keep_states, ctrl
         self.plant = _HumanPlant(leg, cfg)
         self.dt, self.substeps = 1.0 / cfg.control_rate_Hz, cfg.substeps
-        self.log = Log(_KEYS)
+        self.log = Log(_KEYS + (_HILL_KEYS if self.plant.mtu is not None else ()))
         self.ev = {
             "activation_time_s": None,
             "activation_knee_angle_rad": None,
@@ -342,6 +410,13 @@ class _HumanJump(Scenario):
         self.toe_torque = 0.0
         self.activation = _LinkEngagement(cfg.link_engagement)
         self.events = (hybrid.HeelOff(), hybrid.TakeOff(), hybrid.HeelStrike())
+
+    def integrate(self, contact: Contact, q, v, step: Step, h: float, n: int):
+        """The plant's RK4; with the Hill gastrocnemius engaged, with its fibre state."""
+        mtu = self.plant.mtu
+        if mtu is not None and mtu.engaged and self.plant.rest_length_m is not None:
+            return mtu.rk4(self.plant, contact, q, v, step.drive, h, n)
+        return super().integrate(contact, q, v, step, h, n)
 
     def before_tick(self, s: HybridState) -> None:
         """Keep the stance state of every tick (a prefix for sweeps)."""
@@ -416,6 +491,17 @@ class _HumanJump(Scenario):
             "angular_momentum": ang,
             "inertia_about_com": iyy,
         }
+        if self.plant.mtu is not None and self.plant.mtu.engaged:
+            mtu = self.plant.mtu
+            length = self.plant.link_geometry(Contact.FLIGHT, s.q, s.v)[0]
+            self.ev["gastrocnemius_takeoff"] = {
+                "fibre_length_m": mtu.l_ce_m,
+                "activation": mtu.activation,
+                "tension_N": mtu.tension_N(length),
+                "tendon_energy_J": mtu.tendon_energy_J(length),
+                "fibre_passive_energy_J": mtu.muscle.passive_energy_J(mtu.l_ce_m),
+            }
+            mtu.release()
         self.hold = s.q[3:].copy()
         Hf = pin.crba(air, d, s.q)
         self.hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
@@ -461,6 +547,15 @@ class _HumanJump(Scenario):
             y_ta_ref_m=out.y_ta_ref_m if out is not None else nan,
             toe_torque_Nm=self.toe_torque if s.contact == Contact.TOE_PIVOT else 0.0,
         )
+        mtu = self.plant.mtu
+        if mtu is not None:
+            on = mtu.engaged
+            self.log.append(
+                gastrocnemius_fibre_length_m=mtu.l_ce_m if on else nan,
+                gastrocnemius_activation=mtu.activation if on else 0.0,
+                gastrocnemius_link_work_J=mtu.link_work_J,
+                gastrocnemius_fibre_work_J=mtu.fibre_work_J,
+            )
         if apex:
             self.ev["apex_time_s"] = s.t
         return apex
@@ -489,6 +584,10 @@ def _run_unguarded(
             q, v = (x.copy() for x in prefix.states[k0])
             for key in _KEYS:
                 sc.log[key] = list(prefix.log[key][:k0])
+            if sc.plant.mtu is not None:
+                for key in _HILL_KEYS:
+                    fill = math.nan if key == "gastrocnemius_fibre_length_m" else 0.0
+                    sc.log[key] = [fill] * k0
             sc.ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
             sc.knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
     state = HybridState(0.0, Contact.TOE_PIVOT, q, v, np.zeros(2))
@@ -583,14 +682,56 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
         "link_prestretch_m": ev["link_prestretch_m"],
         "ground_force_across_activation_body_weights": _force_across_activation(leg, log, ev),
         "takeoff_posture": _takeoff_posture(leg, to, g),
-        "energy": _energy_balance(leg, log, ev, cfg.soleus is not None),
+        "energy": _energy_balance(leg, log, ev, cfg.soleus is not None, _hill(cfg)),
         "mass_kg": leg.mass_kg,
         "gravity_mps2": g,
         "knee_hip_ratio": cfg.controller.knee_hip_ratio,
     }
     if cfg.soleus is not None:  # only with the option: the chapter's summary is unchanged
         s["soleus"] = _soleus_summary(cfg.soleus, log, ev)
+    if _hill(cfg):
+        s["gastrocnemius"] = _hill_summary(cfg, log, ev)
     return s
+
+
+def _hill(cfg: HumanJumpConfig) -> bool:
+    return cfg.link is not None and cfg.gastrocnemius == "hill"
+
+
+def _hill_summary(cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
+    """The Hill gastrocnemius: parameters, engagement, fibre excursion, force and work."""
+    m = cfg.gastrocnemius_muscle
+    t = np.asarray(log["t"])
+    lce = np.asarray(log["gastrocnemius_fibre_length_m"], float)
+    force = np.asarray(log["link_force_N"], float)
+    eng = ev.get("gastrocnemius_engagement")
+    to = ev.get("gastrocnemius_takeoff")
+    ka = _logged_activation_tick(t, ev)
+    K = int(np.argmin(np.abs(t - ev["takeoff"]["t"]))) if ev["takeoff"] else len(t)
+    on = slice(ka, K) if ka is not None else slice(0, 0)
+    slack_before_to = None
+    if ka is not None and K > ka:
+        taut = np.flatnonzero(force[on] > 0.0)
+        last = ka + int(taut[-1]) if len(taut) else ka
+        slack_before_to = float(t[min(K, len(t) - 1)] - t[last]) if last + 1 < K else 0.0
+    lo = m.optimal_fibre_length_m
+    vce = np.diff(lce[on]) / np.diff(t[on]) if K - (ka or 0) > 1 else np.zeros(0)
+    return {
+        "model": "hill",
+        "name": m.name,
+        "max_force_N": m.max_force_N,
+        "optimal_fibre_length_m": lo,
+        "max_shortening_speed_m_per_s": m.max_speed_m_per_s,
+        "tendon_slack_length_m": ev.get("gastrocnemius_slack_length_m"),
+        "engagement": eng,
+        "fibre_length_at_activation_lopt": eng["fibre_length_m"] / lo if eng else None,
+        "fibre_length_at_takeoff_lopt": to["fibre_length_m"] / lo if to else None,
+        "min_fibre_length_lopt": float(np.nanmin(lce[on]) / lo) if K > (ka or K) else None,
+        "max_fibre_shortening_speed_m_per_s": float(max(-vce.min(), 0.0)) if len(vce) else None,
+        "peak_tendon_force_N": float(force[on].max()) if K > (ka or K) else None,
+        "tendon_slack_before_takeoff_s": slack_before_to,
+        "takeoff": to,
+    }
 
 
 def _soleus_ticks(log: dict, ev: dict) -> tuple[int, int] | None:
@@ -681,7 +822,9 @@ def _mechanical_energy(leg: LegModel, q6: np.ndarray, v6: np.ndarray) -> float:
     return float(pin.computeKineticEnergy(air, d, q6, v6) + pin.computePotentialEnergy(air, d, q6))
 
 
-def _energy_balance(leg: LegModel, log: dict, ev: dict, soleus: bool = False) -> dict | None:
+def _energy_balance(
+    leg: LegModel, log: dict, ev: dict, soleus: bool = False, hill: bool = False
+) -> dict | None:
     """Energy bookkeeping from the start to take-off [J].
 
     ΔE (kinetic + gravitational, whole body) against the work of every generalised force:
@@ -695,6 +838,11 @@ def _energy_balance(leg: LegModel, log: dict, ev: dict, soleus: bool = False) ->
     ``residual_J`` = ΔE − (sum of the works − impact losses); the toe pivot and the flat foot
     are fixed points, so the ground does no work in stance. With the soleus option,
     ``soleus_work_J`` is the part of ``muscle_work_J`` the soleus did after activation.
+
+    With the Hill gastrocnemius the link's work is the tendon's power −F_T L̇ integrated with
+    the state (RK4), and it is split (``gastrocnemius``) into the fibre's active work, the
+    release of the fibre's passive (PE/BE) energy and of the tendon's energy from engagement
+    to take-off; ``split_residual_J`` is the link's work minus that sum.
     """
     t = np.asarray(log["t"])
     to = ev["takeoff"]
@@ -727,4 +875,31 @@ def _energy_balance(leg: LegModel, log: dict, ev: dict, soleus: bool = False) ->
     }
     if soleus:
         out["soleus_work_J"] = _soleus_work_J(log, ev)
+    if hill:
+        out.update(_hill_energy(log, ev, K, ka))
+        out["residual_J"] = de - (w_muscle + w_toe + w_passive + out["link_work_J"] - lost)
     return out
+
+
+def _hill_energy(log: dict, ev: dict, K: int, ka: int | None) -> dict:
+    """The Hill gastrocnemius' share of the energy balance (see :func:`_energy_balance`)."""
+    eng, to = ev.get("gastrocnemius_engagement"), ev.get("gastrocnemius_takeoff")
+    if ka is None or eng is None or to is None:
+        return {"gastrocnemius": None}
+    w_link = float(np.asarray(log["gastrocnemius_link_work_J"])[K])
+    w_fibre = float(np.asarray(log["gastrocnemius_fibre_work_J"])[K])
+    e_t0 = 0.5 * eng["tension_N"] ** 2 / ev["gastrocnemius_k_N_per_m"]
+    e_p0 = ev["gastrocnemius_passive_energy_at_engagement_J"]
+    tendon_release = e_t0 - to["tendon_energy_J"]
+    passive_release = e_p0 - to["fibre_passive_energy_J"]
+    active = w_fibre + (to["fibre_passive_energy_J"] - e_p0)  # P_CE = P_fibre + dE_pass/dt
+    return {
+        "link_work_J": w_link,
+        "gastrocnemius": {
+            "fibre_active_work_J": active,
+            "fibre_passive_energy_release_J": passive_release,
+            "tendon_energy_release_J": tendon_release,
+            "tendon_energy_at_activation_J": e_t0,
+            "split_residual_J": w_link - (active + passive_release + tendon_release),
+        },
+    }

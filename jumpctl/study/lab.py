@@ -97,6 +97,7 @@ def analyze_session(
     link_engagement: str = "handover",
     toe_pivot: str = "mtp",
     soleus: str | None = None,
+    gastrocnemius: str = "isometric",
 ) -> dict:
     """The chapter's pipeline on one subject's recordings; writes results into ``out_dir``.
 
@@ -126,6 +127,10 @@ def analyze_session(
             subject-specific simulation (an option beyond the chapter's requirement 4; the
             sweep keeps the chapter's model): None (off), ``"cog"`` (its task is x_T = 0,
             eq. 5) or ``"ankle"`` (its task is the measured ankle marker's height).
+        gastrocnemius: The gastrocnemius in the subject-specific simulation
+            (:data:`jumpctl.sim.human.GASTROCNEMIUS_MODELS`): ``"isometric"`` (the chapter's
+            locked link) or ``"hill"`` (a Hill fibre in series with the measured k_AT, an
+            option beyond the chapter; the sweep keeps the chapter's model).
 
     Outputs: ``summary.json``, ``measured.csv`` (processed signals), ``human.urdf``; with the
     simulation ``trajectory.npz``; with the sweep ``sweep/``.
@@ -137,6 +142,8 @@ def analyze_session(
     """
     if soleus not in (None, "cog", "ankle"):
         raise ParameterError("soleus", soleus, "must be None, 'cog' or 'ankle'")
+    if gastrocnemius not in ("isometric", "hill"):
+        raise ParameterError("gastrocnemius", gastrocnemius, "must be 'isometric' or 'hill'")
     if not (math.isfinite(emg_lowpass_Hz) and 0 < emg_lowpass_Hz < 200):
         raise ParameterError("emg_lowpass_Hz", emg_lowpass_Hz, "must be in (0, 200) Hz")
     pa = analyze_plate(plate, rate_Hz=plate_rate_Hz)
@@ -238,6 +245,7 @@ def analyze_session(
                     activation=Activation(time_s=max(t_act, 0.0), knee_angle_rad=None),
                     soleus=SOLEUS if soleus is not None else None,
                     y_a_ref=y_a_ref,
+                    gastrocnemius=gastrocnemius,
                 ),
                 leg,
             )

@@ -1,0 +1,204 @@
+"""A Hill-type muscle fibre in series with a linear tendon (the gastrocnemius option of §2).
+
+The chapter's link (eq. 1) is the gastrocnemius as a spring k_GA locked at the activation
+instant, in series with the Achilles tendon k_AT. In a subject the gastrocnemius' fibres
+shorten during the push-off. This module gives the alternative: a contractile element (CE)
+with the force–length, force–velocity and activation dynamics of Geyer & Herr (2010, "A
+muscle-reflex model that encodes principles of legged mechanics produces human walking
+dynamics and muscle activities", IEEE Trans. Neural Syst. Rehabil. Eng. 18(3):263–273, their
+Appendix and Table I; the same model as Geyer, Seyfarth & Blickhan 2003, Proc. R. Soc. B
+270:2173), in series with the linear, tension-only tendon k_AT of the chapter:
+
+* active CE force  F_CE = a F_max f_l(l_CE) f_v(v_CE), with
+  f_l = exp(c |(l_CE − l_opt)/(w l_opt)|³), c = ln 0.05, w = 0.56, and f_v the Hill
+  hyperbola with Aubert's eccentric side (:func:`jumpctl.model.actuators.hill_force_velocity`,
+  K = 5, N = 1.5; v_max in optimal lengths per second);
+* parallel elasticity F_PE = F_max ((l_CE − l_opt)/(w l_opt))² for l_CE > l_opt, and the
+  buffer elasticity F_BE = F_max ((l_min − l_CE)/(w l_opt / 2))² for l_CE < l_min =
+  (1 − w) l_opt, which keeps the fibre from collapsing (both from the same source);
+* the fibre carries the tendon force: F_T = F_CE + F_PE − F_BE, F_T = k_AT max(L − l_CE − l_s, 0)
+  with L the muscle–tendon length |BC| and l_s the tendon's slack length; so the fibre's
+  velocity follows from the inverse of f_v (:meth:`HillMuscle.fibre_velocity`), the usual
+  explicit form of this model (its state is l_CE; no fibre mass);
+* activation ȧ = (u − a)/τ (the excitation–contraction coupling), τ = 10 ms, u = 1 from the
+  activation instant (a maximal burst), a ≥ the pre-activation 0.01.
+
+No pennation (Geyer & Herr have none either). The geometry is the project's straight line BC
+between the Delp (1990) insertions; the tendon slack length is Geyer & Herr's definition
+transferred to it: at their reference posture (ankle 80° in their convention, i.e. 10° of
+dorsiflexion; knee 165°, i.e. 15° of flexion) the muscle–tendon length equals l_opt + l_s
+(:func:`tendon_slack_length_m`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from jumpctl.exceptions import ParameterError, require_finite
+from jumpctl.model.actuators import hill_force_velocity
+
+__all__ = ["HillMuscle", "GASTROCNEMIUS", "tendon_slack_length_m", "fibre_force_N"]
+
+_C = math.log(0.05)
+
+
+@dataclass(frozen=True)
+class HillMuscle:
+    """Parameters of a Hill-type muscle fibre (Geyer & Herr 2010's CE, PE and BE).
+
+    Attributes:
+        name: What it stands for.
+        max_force_N: F_max [N] (both legs if the model joins them).
+        optimal_fibre_length_m: l_opt [m].
+        max_speed_lopt_per_s: v_max [l_opt/s] (fibre shortening speed where f_v = 0).
+        width: w of the force–length bell [l_opt].
+        residual: f_l at |l_CE − l_opt| = w l_opt (c = ln of it).
+        curvature: K of the concentric hyperbola.
+        eccentric_plateau: N (eccentric force at v_max of lengthening) [F_max].
+        activation_time_constant_s: τ [s].
+        preactivation: The lowest activation a (before the burst) [-].
+        reference_ankle_dorsiflexion_rad: Ankle angle at which L = l_opt + l_s [rad].
+        reference_knee_flexion_rad: Knee angle at which L = l_opt + l_s [rad].
+    """
+
+    name: str
+    max_force_N: float
+    optimal_fibre_length_m: float
+    max_speed_lopt_per_s: float
+    width: float = 0.56
+    residual: float = 0.05
+    curvature: float = 5.0
+    eccentric_plateau: float = 1.5
+    activation_time_constant_s: float = 0.01
+    preactivation: float = 0.01
+    reference_ankle_dorsiflexion_rad: float = math.radians(10.0)
+    reference_knee_flexion_rad: float = math.radians(15.0)
+
+    def __post_init__(self) -> None:
+        require_finite(
+            self,
+            (
+                "max_force_N",
+                "optimal_fibre_length_m",
+                "max_speed_lopt_per_s",
+                "width",
+                "curvature",
+                "activation_time_constant_s",
+            ),
+        )
+        require_finite(
+            self, ("reference_ankle_dorsiflexion_rad", "reference_knee_flexion_rad"), None
+        )
+        if not (isinstance(self.residual, (int, float)) and 0 < self.residual < 1):
+            raise ParameterError("residual", self.residual, "must be in (0, 1)")
+        if not (isinstance(self.preactivation, (int, float)) and 0 < self.preactivation < 1):
+            raise ParameterError("preactivation", self.preactivation, "must be in (0, 1)")
+        n = self.eccentric_plateau
+        if not (isinstance(n, (int, float)) and math.isfinite(n) and n > 1.0):
+            raise ParameterError("eccentric_plateau", n, "must be a finite number > 1")
+        if self.width >= 1.0:
+            raise ParameterError("width", self.width, "must be < 1 (in optimal lengths)")
+
+    @property
+    def max_speed_m_per_s(self) -> float:
+        """v_max l_opt [m/s]."""
+        return self.max_speed_lopt_per_s * self.optimal_fibre_length_m
+
+    def force_length(self, l_ce_m: float) -> float:
+        """f_l(l_CE) = exp(c |(l_CE − l_opt)/(w l_opt)|³) (1 at l_opt) [-]."""
+        x = (l_ce_m - self.optimal_fibre_length_m) / (self.width * self.optimal_fibre_length_m)
+        return math.exp(math.log(self.residual) * abs(x) ** 3)
+
+    def passive_force_N(self, l_ce_m: float) -> float:
+        """F_PE − F_BE: the parallel and buffer elasticities at a fibre length [N]."""
+        lo = self.optimal_fibre_length_m
+        wl = self.width * lo
+        if l_ce_m > lo:
+            return self.max_force_N * ((l_ce_m - lo) / wl) ** 2
+        l_min = lo - wl
+        if l_ce_m < l_min:
+            return -self.max_force_N * ((l_min - l_ce_m) / (0.5 * wl)) ** 2
+        return 0.0
+
+    def passive_energy_J(self, l_ce_m: float) -> float:
+        """Elastic energy of the PE and BE at a fibre length, ∫ (F_PE − F_BE) dl from l_opt [J].
+
+        The fibre's passive force is conservative: its work on the tendon over a run is minus
+        the change of this energy.
+        """
+        lo = self.optimal_fibre_length_m
+        wl = self.width * lo
+        if l_ce_m > lo:
+            return self.max_force_N * (l_ce_m - lo) ** 3 / (3.0 * wl**2)
+        l_min = lo - wl
+        if l_ce_m < l_min:
+            return self.max_force_N * (l_min - l_ce_m) ** 3 / (3.0 * (0.5 * wl) ** 2)
+        return 0.0
+
+    def active_force_N(self, activation: float, l_ce_m: float, v_ce_m_per_s: float) -> float:
+        """F_CE = a F_max f_l f_v [N] at a fibre velocity (+ lengthening) [m/s]."""
+        w = -v_ce_m_per_s / self.max_speed_m_per_s  # normalised shortening speed
+        fv = hill_force_velocity(w, self.curvature, self.eccentric_plateau)
+        return activation * self.max_force_N * self.force_length(l_ce_m) * float(fv)
+
+    @property
+    def eccentric_limit(self) -> float:
+        """The supremum of f_v, N + (N − 1)/(7.56 K), reached at infinite lengthening speed."""
+        n = self.eccentric_plateau
+        return n + (n - 1.0) / (7.56 * self.curvature)
+
+    def fibre_velocity(self, activation: float, l_ce_m: float, force_N: float) -> float:
+        """dl_CE/dt [m/s] (+ lengthening) at which the fibre carries ``force_N`` (the tendon's).
+
+        The inverse of f_v at f = (F_T − F_PE + F_BE)/(a F_max f_l): concentric
+        w = (1 − f)/(1 + K f) for 0 ≤ f ≤ 1 (f < 0, a fibre pulled less than its passive force:
+        w = 1, shortening at v_max); eccentric w = (1 − f)/((N − f) 7.56 K + N − 1) for f > 1,
+        with f capped just below the eccentric supremum (the force it can never exceed).
+        """
+        den = activation * self.max_force_N * self.force_length(l_ce_m)
+        f = (force_N - self.passive_force_N(l_ce_m)) / max(den, 1e-12)
+        k, n = self.curvature, self.eccentric_plateau
+        if f <= 1.0:
+            f = max(f, 0.0)
+            w = (1.0 - f) / (1.0 + k * f)
+        else:
+            f = min(f, n + (n - 1.0) / (7.56 * k) - 1e-6)
+            w = (1.0 - f) / ((n - f) * 7.56 * k + n - 1.0)
+        return -w * self.max_speed_m_per_s
+
+
+def fibre_force_N(
+    muscle: HillMuscle, activation: float, l_ce_m: float, v_ce_m_per_s: float = 0.0
+) -> float:
+    """The fibre's total force F_CE + F_PE − F_BE [N] at a fibre length and velocity."""
+    return muscle.active_force_N(activation, l_ce_m, v_ce_m_per_s) + muscle.passive_force_N(l_ce_m)
+
+
+def tendon_slack_length_m(muscle: HillMuscle, reference_length_m: float) -> float:
+    """l_s = L_ref − l_opt: Geyer & Herr's calibration (L = l_opt + l_s at the reference posture).
+
+    Args:
+        muscle: The fibre's parameters.
+        reference_length_m: The muscle–tendon length |BC| of the model at the muscle's reference
+            posture [m].
+
+    Raises:
+        ParameterError: the reference length is not longer than l_opt.
+    """
+    ls = reference_length_m - muscle.optimal_fibre_length_m
+    if not ls > 0:
+        raise ParameterError("reference_length_m", reference_length_m, "must exceed l_opt")
+    return ls
+
+
+#: The gastrocnemius of both legs: Geyer & Herr (2010), Table I (an 80 kg, 1.80 m human, one
+#: leg): F_max 1500 N, l_opt 0.05 m, v_max 12 l_opt/s, shared CE constants w 0.56, c ln 0.05,
+#: K 5, N 1.5, τ 10 ms, pre-activation 0.01; reference posture ankle 80°, knee 165° (their
+#: convention: 10° of dorsiflexion, 15° of knee flexion). F_max doubled for the joined legs.
+GASTROCNEMIUS = HillMuscle(
+    name="gastrocnemius, both legs (Geyer & Herr 2010)",
+    max_force_N=2 * 1500.0,
+    optimal_fibre_length_m=0.05,
+    max_speed_lopt_per_s=12.0,
+)
