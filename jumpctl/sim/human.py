@@ -299,11 +299,13 @@ class _LinkEngagement(hybrid.LinkActivation):
             # the Hill gastrocnemius: the isometric fibre state that carries T₀ (module
             # docstring of jumpctl.sim.human_muscle); the tendon's stretch follows from it
             eng = p.mtu.engage(ls.length_m, t0)
-            stretch = eng["tension_N"] / k
+            t0 = eng["tension_N"]  # what the tendon carries (the request is in ``eng``)
+            stretch = t0 / k
             p.rest_length_m = ls.length_m - stretch  # informational: the tendon's force is
             # computed from the fibre state
             sc.ev["gastrocnemius_engagement"] = eng
             sc.ev["gastrocnemius_k_N_per_m"] = p.mtu.k
+            sc.ev["gastrocnemius_muscle"] = p.mtu.muscle
             sc.ev["gastrocnemius_slack_length_m"] = p.mtu.ls
             sc.ev["gastrocnemius_passive_energy_at_engagement_J"] = p.mtu.muscle.passive_energy_J(
                 eng["fibre_length_m"]
@@ -883,16 +885,22 @@ def _energy_balance(
 
 def _hill_energy(log: dict, ev: dict, K: int, ka: int | None) -> dict:
     """The Hill gastrocnemius' share of the energy balance (see :func:`_energy_balance`)."""
-    eng, to = ev.get("gastrocnemius_engagement"), ev.get("gastrocnemius_takeoff")
-    if ka is None or eng is None or to is None:
+    eng = ev.get("gastrocnemius_engagement")
+    if ka is None or eng is None or K <= ka:
         return {"gastrocnemius": None}
+    # everything at the logged tick K (the take-off tick, or the last before it without flight)
     w_link = float(np.asarray(log["gastrocnemius_link_work_J"])[K])
     w_fibre = float(np.asarray(log["gastrocnemius_fibre_work_J"])[K])
-    e_t0 = 0.5 * eng["tension_N"] ** 2 / ev["gastrocnemius_k_N_per_m"]
+    k = ev["gastrocnemius_k_N_per_m"]
+    e_t0 = 0.5 * eng["tension_N"] ** 2 / k
+    e_tK = 0.5 * float(np.asarray(log["link_force_N"])[K]) ** 2 / k
     e_p0 = ev["gastrocnemius_passive_energy_at_engagement_J"]
-    tendon_release = e_t0 - to["tendon_energy_J"]
-    passive_release = e_p0 - to["fibre_passive_energy_J"]
-    active = w_fibre + (to["fibre_passive_energy_J"] - e_p0)  # P_CE = P_fibre + dE_pass/dt
+    e_pK = ev["gastrocnemius_muscle"].passive_energy_J(
+        float(np.asarray(log["gastrocnemius_fibre_length_m"])[K])
+    )
+    tendon_release = e_t0 - e_tK
+    passive_release = e_p0 - e_pK
+    active = w_fibre + (e_pK - e_p0)  # P_CE = P_fibre + dE_pass/dt
     return {
         "link_work_J": w_link,
         "gastrocnemius": {

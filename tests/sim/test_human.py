@@ -375,3 +375,100 @@ def test_cli_soleus_without_the_link_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "soleus" in err and "Traceback" not in err
     assert not out.exists()
+
+
+# --- the Hill gastrocnemius option (issue 15: the fibre shortens, it is not a locked strut) ----
+
+
+@pytest.fixture(scope="module")
+def hill_runs():
+    """``simulate-human --gastrocnemius hill`` with each engagement, to take-off."""
+    leg = human_leg(HumanSubject())
+    return {
+        eng: simulate_human(
+            HumanJumpConfig(
+                activation=_DEFAULT_ACTIVATION,
+                link_engagement=eng,
+                gastrocnemius="hill",
+                simulate_flight=False,
+            ),
+            leg,
+        )
+        for eng in ("handover", "slack")
+    }
+
+
+@pytest.mark.parametrize("engagement", ["handover", "slack"])
+def test_energy_bookkeeping_closes_with_the_hill_gastrocnemius(hill_runs, engagement):
+    """muscle + toe + link + passive − impacts = ΔE, and the link's work = the fibre's active
+    work + the release of the fibre's passive and the tendon's elastic energy; the integrated
+    works against trapezoids of the logged powers (an independent quadrature)."""
+    r = hill_runs[engagement]
+    s, a = r.summary, r.arrays
+    e = s["energy"]
+    works = e["muscle_work_J"] + e["toe_moment_work_J"] + e["link_work_J"] + e["passive_work_J"]
+    assert e["residual_J"] == pytest.approx(
+        e["delta_mechanical_energy_J"] - (works - e["impact_energy_lost_J"]), abs=1e-9
+    )
+    assert e["delta_mechanical_energy_J"] > 50.0
+    assert abs(e["residual_J"]) < 2e-3 * e["delta_mechanical_energy_J"]
+    g = e["gastrocnemius"]
+    split = g["fibre_active_work_J"] + g["fibre_passive_energy_release_J"]
+    # exact up to the RK4 truncation of the accumulated works (state and works share the steps)
+    assert abs(g["split_residual_J"]) < 1e-4
+    assert e["link_work_J"] == pytest.approx(split + g["tendon_energy_release_J"], abs=1e-4)
+    t = a["t"]
+    ka = int(np.argmin(np.abs(t - s["activation_time_s"])))
+    K = int(np.argmin(np.abs(t - s["takeoff_time_s"])))
+    p = np.sum(a["link_generalized_force_Nm"][ka : K + 1] * a["v"][ka : K + 1, 3:], axis=1)
+    trap = float(np.sum(0.5 * (p[:-1] + p[1:]) * np.diff(t[ka : K + 1])))
+    assert e["link_work_J"] == pytest.approx(trap, abs=0.02 * abs(trap) + 0.05)
+    lce, force = a["gastrocnemius_fibre_length_m"][ka : K + 1], a["link_force_N"][ka : K + 1]
+    fib = float(np.sum(-0.5 * (force[:-1] + force[1:]) * np.diff(lce)))
+    assert a["gastrocnemius_fibre_work_J"][K] == pytest.approx(fib, abs=0.02 * abs(fib) + 0.05)
+    eng = s["gastrocnemius"]["engagement"]
+    k_at = s["k_at_N_per_m"]
+    assert g["tendon_energy_at_activation_J"] == pytest.approx(0.5 * eng["tension_N"] ** 2 / k_at)
+    # the fibre never carries more than its eccentric supremum (no passive force below l_opt)
+    gs = s["gastrocnemius"]
+    if gs["min_fibre_length_lopt"] < 1.0 and gs["fibre_length_at_takeoff_lopt"] < 1.0:
+        m = HumanJumpConfig().gastrocnemius_muscle
+        assert gs["peak_tendon_force_N"] <= m.eccentric_limit * m.max_force_N
+    assert np.all(a["gastrocnemius_activation"][ka:K] >= eng["activation"] - 1e-12)
+    assert np.all(np.isnan(a["gastrocnemius_fibre_length_m"][:ka]))
+
+
+def test_hill_option_off_is_the_chapters_run(default_runs):
+    """The chapter's model is the default: no Hill section, no Hill channels."""
+    s, a = default_runs["handover"].summary, default_runs["handover"].arrays
+    assert "gastrocnemius" not in s and "gastrocnemius" not in s["energy"]
+    assert not any(k.startswith("gastrocnemius_") for k in a)
+    with pytest.raises(ParameterError, match="gastrocnemius"):
+        HumanJumpConfig(gastrocnemius="spring")
+    with pytest.raises(ParameterError, match="gastrocnemius"):
+        HumanJumpConfig(link=None, gastrocnemius="hill")
+
+
+def test_hill_handover_holds_what_the_fibre_can_and_reports_the_rest(hill_runs):
+    """At activation (knee ~100°) the gastrocnemius is on its ascending limb: it holds its
+    isometric force at full activation, and the rest of the controller's ankle moment is the
+    reported shortfall (the tendon force T₀ = −Q₂ / (∂|BC|/∂q₂) of the isometric hand-over)."""
+    s = hill_runs["handover"].summary
+    eng = s["gastrocnemius"]["engagement"]
+    assert eng["requested_N"] == pytest.approx(s["link_pretension_N"] + eng["shortfall_N"])
+    assert eng["requested_N"] > 0 and s["link_pretension_N"] == eng["tension_N"]
+    if eng["shortfall_N"] > 0:
+        assert eng["activation"] == 1.0
+    assert s["link_prestretch_m"] == pytest.approx(eng["tension_N"] / s["k_at_N_per_m"])
+    slack = hill_runs["slack"].summary["gastrocnemius"]["engagement"]
+    assert slack["requested_N"] == 0.0
+
+
+def test_cli_hill_gastrocnemius(tmp_path, capsys):
+    from jumpctl.cli import main
+
+    out = tmp_path / "run"
+    assert main(["simulate-human", "--gastrocnemius", "hill", "--no-link", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "gastrocnemius" in err and "Traceback" not in err
+    assert not out.exists()
