@@ -280,7 +280,10 @@ def test_default_takeoff_is_vertical(default_runs):
     "hip torque 398/432/483/597/829/1277 N.m (both legs, at take-off); the immediate stop "
     "(T = 0) 14.8 deg, 0.274 m and 2371 N.m. The knee enters the range (<= 25 deg) only at "
     "T <= 10 ms, 829 N.m at the hip; no stop time is chosen here without a bound on the joint "
-    "torques a subject can stop with, so the default is unchanged",
+    "torques a subject can stop with, so the default is unchanged. With the Hill gastrocnemius "
+    "(--gastrocnemius hill): knee 30.5, hip 30.2 deg, ankle 4.7 deg dorsiflexed, foot pitch "
+    "14.1 deg, one heel strike, 0.30 m/s forward, 0.109 m (its fibre at 0.59 l_opt at "
+    "activation holds 0.92 of the 3.52 kN hand-over)",
 )
 def test_default_takeoff_posture_is_that_of_a_maximal_jump(default_runs):
     p = default_runs["handover"].summary["takeoff_posture"]

@@ -165,10 +165,8 @@ def test_analytic_subject_is_measured_within_1cm(analytic_analysis):
     assert s["not_available"] == {} and s["skipped"] == []
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: simulated 0.158 m against 0.304 m measured (-47.9 %) on the consistent "
+_ISOMETRIC_REASON = (
+    "measured: simulated 0.158 m against 0.304 m measured (-47.9 %) on the consistent "
     "recording (rigid MTP foot, toe stand 20 -> 50 deg at take-off). Next cause: the passive "
     "link goes slack 46 ms before take-off. From activation (knee 106 deg) the ankle "
     "plantarflexes 20.9 deg (moment arm 39-48 mm) while the knee extends 39.6 deg with the "
@@ -178,11 +176,40 @@ def test_analytic_subject_is_measured_within_1cm(analytic_analysis):
     "117 at -0.06 s), 34 % of the required ankle-moment impulse is missing, the ground force "
     "collapses (0.60 vs 1.53 BW at -0.06 s) and the model leaves 23 ms early at 2.12 m/s "
     "(measured 2.43): no soleus, no contractile element after activation (README, 'The human "
-    "jump')",
+    "jump')"
 )
-def test_analytic_subject_is_simulated_within_10_percent(analytic_analysis):
+_HILL_REASON = (
+    "measured with --gastrocnemius hill (Geyer & Herr 2010's gastrocnemius, 2 x 1500 N, in "
+    "series with the measured k_AT 0.80 MN/m): simulated 0.191 m against 0.304 m (-37.1 %, "
+    "the locked link -47.9 %); take-off at 2.13 m/s, knee 28.4 deg, foot pitch 10.1 deg "
+    "(measured 50), 0.14 m/s forward, -11.6 kg.m2/s. At activation (knee 106 deg) |BC| puts the "
+    "fibre at 0.65 l_opt, on its ascending limb: at full activation it holds 1.42 kN of the "
+    "4.96 kN tendon force that carries the controller's ankle moment, so 3.54 kN of it is lost "
+    "at once, the foot pitch falls and the ankle never plantarflexes as the subject's does; the "
+    "fibre is stretched to 0.85 l_opt (eccentric, -33.8 J of fibre work) while the knee "
+    "extends. With the torque soleus as well (--soleus cog / ankle): -36.2 % / -40.0 %. "
+    "Missing next: the muscle that carries the ankle moment in a deep squat, the soleus, as a "
+    "fibre in series with the same Achilles tendon"
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "gastrocnemius",
+    [
+        pytest.param("isometric", marks=pytest.mark.xfail(strict=True, reason=_ISOMETRIC_REASON)),
+        pytest.param("hill", marks=pytest.mark.xfail(strict=True, reason=_HILL_REASON)),
+    ],
+)
+def test_analytic_subject_is_simulated_within_10_percent(
+    analytic_recording, analytic_analysis, gastrocnemius, tmp_path
+):
     """The chapter: measured heights 4.3 ± 1.1 % above the simulated ones."""
-    s, _ = analytic_analysis
+    if gastrocnemius == "isometric":
+        s, _ = analytic_analysis
+    else:
+        s = _analyze(analytic_recording[0], tmp_path / "out", gastrocnemius=gastrocnemius)
+        assert s["gastrocnemius"]["model"] == "hill"
     rel = s["simulated_jump_height_m"] / s["measured_jump_height_m"] - 1
     assert abs(rel) < 0.10, f"simulated {rel:+.1%} from the measured jump"
 
