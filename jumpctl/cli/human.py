@@ -40,6 +40,7 @@ from jumpctl.model.human import (
     write_human_urdf,
 )
 from jumpctl.model.link import Activation
+from jumpctl.model.muscle import SOLEUS_FIBRE
 
 __all__ = ["COMMANDS", "add_parsers", "run"]
 
@@ -75,6 +76,12 @@ def _add_gastrocnemius_flag(p) -> None:
         "spring k_GA locked at activation in series with k_AT) or hill (a Hill fibre of Geyer "
         "& Herr 2010 in series with k_AT, activated at the activation instant; departs from "
         "the chapter, k_GA and damping unused)",
+    )
+    p.add_argument(
+        "--soleus-fibre",
+        action="store_true",
+        help="with --gastrocnemius hill: add the soleus as a second Hill fibre (Geyer & Herr "
+        "2010) on the Achilles tendon, sharing k_AT by F_max / slack length (not with --soleus)",
     )
 
 
@@ -383,6 +390,7 @@ def run(a: argparse.Namespace) -> int:
             link_engagement=a.link_engagement,
             soleus=SOLEUS if a.soleus else None,
             gastrocnemius=a.gastrocnemius,
+            soleus_fibre=SOLEUS_FIBRE if a.soleus_fibre else None,
         )
         res = simulate_human(cfg)
         leg = human_leg(subj)
@@ -463,6 +471,7 @@ def run(a: argparse.Namespace) -> int:
                 toe_pivot=a.toe_pivot,
                 soleus=a.soleus,
                 gastrocnemius=a.gastrocnemius,
+                soleus_fibre=a.soleus_fibre,
             )
         for step in s["skipped"]:
             print(f"jumpctl analyze: skipped {step}", file=sys.stderr)

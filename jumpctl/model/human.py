@@ -86,6 +86,11 @@ _DELP_MTP = (-0.04877 + 0.1788, -0.04195 - 0.002)
 _DELP_ACHILLES = (-0.04877, -0.04195 + 0.031)
 #: Delp (1990) medial gastrocnemius origin relative to the knee centre (x forward, z up) [m].
 _DELP_GASTROC = (-0.020 + 0.00525, -0.386 + 0.396)
+#: Delp (1990) soleus origin on the tibia relative to the knee centre (x forward, z up) [m], and
+#: the tibia's length (knee to ankle) in that model [m]; its insertion is the gastrocnemius' on
+#: the calcaneus (B).
+_DELP_SOLEUS = (-0.0024, -0.1533)
+_DELP_TIBIA_M = 0.43
 
 
 #: Where the foot's virtual joint with the ground is (see :class:`HumanSubject`).
@@ -259,6 +264,17 @@ class HumanDescription:
     def mass_kg(self) -> float:
         """Total mass [kg]."""
         return sum(x.mass_kg for x in self.segments.values())
+
+    @property
+    def soleus_origin_in_shank(self) -> tuple[float, float]:
+        """Soleus origin (x, z) in the shank frame (origin at the ankle, z to the knee) [m].
+
+        Delp's (1990) tibial origin, scaled by the shank length over Delp's 0.43 m; used only
+        by the soleus-fibre option (:mod:`jumpctl.sim.human_muscle`), not part of the URDF.
+        """
+        shank = self.segments["shank"].length_m
+        st = shank / _DELP_TIBIA_M
+        return (_DELP_SOLEUS[0] * st, shank + _DELP_SOLEUS[1] * st)
 
     @property
     def achilles_moment_arm_m(self) -> float:

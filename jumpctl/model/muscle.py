@@ -38,7 +38,14 @@ from dataclasses import dataclass
 from jumpctl.exceptions import ParameterError, require_finite
 from jumpctl.model.actuators import hill_force_velocity
 
-__all__ = ["HillMuscle", "GASTROCNEMIUS", "tendon_slack_length_m", "fibre_force_N"]
+__all__ = [
+    "HillMuscle",
+    "GASTROCNEMIUS",
+    "SOLEUS_FIBRE",
+    "tendon_slack_length_m",
+    "tendon_stiffness_shares",
+    "fibre_force_N",
+]
 
 _C = math.log(0.05)
 
@@ -202,3 +209,29 @@ GASTROCNEMIUS = HillMuscle(
     optimal_fibre_length_m=0.05,
     max_speed_lopt_per_s=12.0,
 )
+
+
+#: The soleus of both legs as a fibre (the soleus-fibre option): Geyer & Herr (2010), Table I:
+#: F_max 4000 N, l_opt 0.04 m, v_max 6 l_opt/s, the shared CE constants, reference ankle 80°
+#: (10° of dorsiflexion; mono-articular: the knee does not enter). F_max doubled.
+SOLEUS_FIBRE = HillMuscle(
+    name="soleus, both legs (Geyer & Herr 2010)",
+    max_force_N=2 * 4000.0,
+    optimal_fibre_length_m=0.04,
+    max_speed_lopt_per_s=6.0,
+)
+
+
+def tendon_stiffness_shares(
+    muscles: tuple[HillMuscle, ...], slack_lengths_m: tuple[float, ...]
+) -> tuple[float, ...]:
+    """Fractions of a measured Achilles stiffness carried by each muscle's tendon (sum 1).
+
+    Parallel tendons on one insertion add their stiffnesses. Both Geyer & Herr (2010: tendon
+    force F_max (ε/ε_ref)², the same reference strain for every muscle) and Zajac (1989: one
+    tendon force–strain curve normalised by F_max) give each tendon a stiffness proportional
+    to F_max / l_s, so the shares are (F_max,i / l_s,i) / Σ_j (F_max,j / l_s,j).
+    """
+    w = [m.max_force_N / ls for m, ls in zip(muscles, slack_lengths_m, strict=True)]
+    total = sum(w)
+    return tuple(x / total for x in w)

@@ -55,6 +55,7 @@ from jumpctl.model.actuators import HillTorqueGenerator
 from jumpctl.model.dynamics import com_state, ground_wrench
 from jumpctl.model.human import (
     PASSIVE_SPRINGS,
+    HumanDescription,
     HumanLink,
     HumanSubject,
     passive_energy,
@@ -63,9 +64,14 @@ from jumpctl.model.human import (
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.link import Activation, LinkParams, LinkState
-from jumpctl.model.muscle import GASTROCNEMIUS, HillMuscle, tendon_slack_length_m
+from jumpctl.model.muscle import (
+    GASTROCNEMIUS,
+    HillMuscle,
+    tendon_slack_length_m,
+    tendon_stiffness_shares,
+)
 from jumpctl.sim import hybrid
-from jumpctl.sim.human_muscle import MuscleTendon
+from jumpctl.sim.human_muscle import MuscleTendon, Plantarflexors, SoleusGeometry
 from jumpctl.sim.human_start import (
     CmjProfile,
     SampledTrajectory,
@@ -144,6 +150,10 @@ class HumanJumpConfig:
             the activation instant; k_GA and b unused; :mod:`jumpctl.sim.human_muscle`).
         gastrocnemius_muscle: The fibre of the ``"hill"`` option
             (default :data:`jumpctl.model.muscle.GASTROCNEMIUS`, Geyer & Herr 2010).
+        soleus_fibre: With ``"hill"`` only: the soleus as a second fibre on the Achilles
+            tendon (e.g. :data:`jumpctl.model.muscle.SOLEUS_FIBRE`), or None (default). Its
+            tendon shares the measured k_AT with the gastrocnemius' (by F_max / l_s); it
+            excludes the torque-generator ``soleus``.
     """
 
     subject: HumanSubject = field(default_factory=HumanSubject)
@@ -165,6 +175,7 @@ class HumanJumpConfig:
     y_a_ref: Trajectory1D | None = None
     gastrocnemius: str = "isometric"
     gastrocnemius_muscle: HillMuscle = GASTROCNEMIUS
+    soleus_fibre: HillMuscle | None = None
 
     def __post_init__(self) -> None:
         if self.gastrocnemius not in GASTROCNEMIUS_MODELS:
@@ -177,6 +188,17 @@ class HumanJumpConfig:
             )
         if self.gastrocnemius == "hill" and self.link is None:
             raise ParameterError("gastrocnemius", "hill", "needs the link (--no-link given)")
+        if self.soleus_fibre is not None:
+            if not isinstance(self.soleus_fibre, HillMuscle):
+                raise ParameterError("soleus_fibre", self.soleus_fibre, "must be a HillMuscle")
+            if self.gastrocnemius != "hill" or self.link is None:
+                raise ParameterError(
+                    "soleus_fibre", self.soleus_fibre.name, "needs the Hill gastrocnemius"
+                )
+            if self.soleus is not None:
+                raise ParameterError(
+                    "soleus_fibre", self.soleus_fibre.name, "excludes the torque soleus"
+                )
         if self.soleus is not None and not isinstance(self.soleus, HillTorqueGenerator):
             raise ParameterError("soleus", self.soleus, "must be a HillTorqueGenerator or None")
         if self.soleus is not None and self.link is None:
@@ -209,21 +231,39 @@ class _HumanPlant(Plant):
 
     def __init__(self, leg: LegModel, cfg: HumanJumpConfig) -> None:
         springs = tuple(PASSIVE_SPRINGS.values()) if cfg.passive_joints else None
-        hill = cfg.link is not None and cfg.gastrocnemius == "hill"
-        if cfg.link is None:
-            params = None
-        elif hill:  # the tendon alone is the spring; the fibre is a state (MuscleTendon)
-            params = LinkParams(cfg.link.k_at_N_per_m, 0.0)
-        else:
-            params = cfg.link.link_params()
+        hill = _hill(cfg)
+        params = cfg.link.link_params() if cfg.link is not None and not hill else None
         super().__init__(leg, params, springs, spring_scale=_LEGS, drive_all_dofs=True)
         self.passive = cfg.passive_joints
-        self.mtu: MuscleTendon | None = None
+        self.mtu: Plantarflexors | None = None
         if hill:
-            m = cfg.gastrocnemius_muscle
+            self.mtu = self._plantarflexors(leg, cfg)
+            # the gastrocnemius' tendon alone is the link's spring (the fibre is a state)
+            self.link = LinkParams(self.mtu.units[0].k, 0.0)
+
+    def _plantarflexors(self, leg: LegModel, cfg: HumanJumpConfig) -> Plantarflexors:
+        """The Hill units (:mod:`jumpctl.sim.human_muscle`).
+
+        Tendon slack lengths at each muscle's reference posture; the measured k_AT shared by
+        F_max / l_s.
+        """
+        assert cfg.link is not None
+        muscles = [cfg.gastrocnemius_muscle]
+        geos: list = [self.link_geometry]
+        if cfg.soleus_fibre is not None:
+            muscles.append(cfg.soleus_fibre)
+            geos.append(SoleusGeometry(HumanDescription.from_subject(cfg.subject), leg.n_base))
+        slack = []
+        for m, geo in zip(muscles, geos, strict=True):
             q_ref = np.array([m.reference_ankle_dorsiflexion_rad, m.reference_knee_flexion_rad, 0])
-            l_ref = super().link_state(Contact.FLAT_FOOT, q_ref, np.zeros(3)).length_m
-            self.mtu = MuscleTendon(m, cfg.link.k_at_N_per_m, tendon_slack_length_m(m, l_ref))
+            slack.append(tendon_slack_length_m(m, geo(Contact.FLAT_FOOT, q_ref, np.zeros(3))[0]))
+        shares = tendon_stiffness_shares(tuple(muscles), tuple(slack))
+        names = ("gastrocnemius", "soleus")
+        units = [
+            MuscleTendon(names[i], m, cfg.link.k_at_N_per_m * shares[i], slack[i], geos[i])
+            for i, m in enumerate(muscles)
+        ]
+        return Plantarflexors(units, leg, cfg.passive_joints)
 
     def link_geometry(self, contact: Contact, q, v) -> tuple[float, float, np.ndarray]:
         """|BC| [m], its rate [m/s] and ∂|BC|/∂q at (q, v)."""
@@ -236,7 +276,7 @@ class _HumanPlant(Plant):
         mtu = self.mtu
         if mtu is None or not mtu.engaged or self.rest_length_m is None:
             return ls
-        t = mtu.tension_N(ls.length_m)
+        t = mtu.units[0].tension_N(ls.length_m)
         dL = ls.length_jacobian
         return LinkState(ls.length_m, ls.rate_m_per_s, t, dL, -t * dL, ls.b_world, ls.c_world)
 
@@ -246,6 +286,10 @@ class _HumanPlant(Plant):
         pas = passive_moments(q[nb:]) if self.passive else np.zeros(3)
         Q = ls.generalized_force.copy()
         Q[nb:] += pas
+        if self.mtu is not None and self.rest_length_m is not None:
+            extra = self.mtu.extra_force(contact, q, v)  # the soleus fibre's tendon
+            if extra is not None:
+                Q += extra
         return Q, ls, pas
 
     def acceleration(self, contact: Contact, q, v, tau) -> np.ndarray:
@@ -256,15 +300,6 @@ class _HumanPlant(Plant):
 
 
 _KEYS = LOG_KEYS + ("passive_moment_Nm", "y_ta_m", "y_ta_ref_m", "toe_torque_Nm")
-#: Extra channels of the Hill gastrocnemius option: fibre length [m] (NaN before engagement),
-#: activation [-], and the accumulated tendon work on the skeleton and fibre work on the
-#: tendon since engagement [J].
-_HILL_KEYS = (
-    "gastrocnemius_fibre_length_m",
-    "gastrocnemius_activation",
-    "gastrocnemius_link_work_J",
-    "gastrocnemius_fibre_work_J",
-)
 
 
 class _LinkEngagement(hybrid.LinkActivation):
@@ -288,6 +323,8 @@ class _LinkEngagement(hybrid.LinkActivation):
         Q, _, _ = p.known_force(s.contact, s.q, s.v)  # link not yet stretched: zero force
         q2 = float(sc.ctrl.step(s.contact, s.q, s.v, Q, s.t, False).tau_Nm[0])
         arm = float(ls.length_jacobian[nb])  # ∂|BC|/∂q₂ [m], > 0: dorsiflexion stretches BC
+        if p.link is None:
+            raise SimulationError("the link engages without parameters")
         k, b = p.link.stiffness_N_per_m, p.link.damping_N_s_per_m
         if self.mode == "handover":
             t0 = max(-q2 / arm, 0.0) if arm > 1e-9 else 0.0
@@ -295,24 +332,21 @@ class _LinkEngagement(hybrid.LinkActivation):
             p.rest_length_m = ls.length_m - stretch
         else:  # eq. (1) as written: BC₀ = |BC| now (set by the base class)
             t0 = stretch = 0.0
+        energy = 0.5 * k * stretch**2
         if p.mtu is not None:
-            # the Hill gastrocnemius: the isometric fibre state that carries T₀ (module
-            # docstring of jumpctl.sim.human_muscle); the tendon's stretch follows from it
-            eng = p.mtu.engage(ls.length_m, t0)
-            t0 = eng["tension_N"]  # what the tendon carries (the request is in ``eng``)
+            # the Hill fibres: isometric at the activation that carries the ankle moment the
+            # pre-activation law applied (jumpctl.sim.human_muscle); the tendon stretch follows
+            want = max(-q2, 0.0) if self.mode == "handover" else 0.0
+            eng = p.mtu.engage(s.contact, s.q, s.v, want)
+            sc.ev["plantarflexors"] = p.mtu
+            t0 = eng["units"]["gastrocnemius"]["tension_N"]
             stretch = t0 / k
             p.rest_length_m = ls.length_m - stretch  # informational: the tendon's force is
             # computed from the fibre state
-            sc.ev["gastrocnemius_engagement"] = eng
-            sc.ev["gastrocnemius_k_N_per_m"] = p.mtu.k
-            sc.ev["gastrocnemius_muscle"] = p.mtu.muscle
-            sc.ev["gastrocnemius_slack_length_m"] = p.mtu.ls
-            sc.ev["gastrocnemius_passive_energy_at_engagement_J"] = p.mtu.muscle.passive_energy_J(
-                eng["fibre_length_m"]
-            )
+            energy = sum(u["tendon_energy_J"] for u in eng["units"].values())
         sc.ev["ankle_moment_before_activation_Nm"] = q2
         sc.ev["link_pretension_N"] = t0
-        sc.ev["link_prestretch_energy_J"] = 0.5 * k * stretch**2
+        sc.ev["link_prestretch_energy_J"] = energy
         sc.ev["link_prestretch_m"] = stretch
 
 
@@ -390,7 +424,8 @@ class _HumanJump(Scenario):
         self.leg, self.cfg, self.keep_states, self.ctrl = leg, cfg, keep_states, ctrl
         self.plant = _HumanPlant(leg, cfg)
         self.dt, self.substeps = 1.0 / cfg.control_rate_Hz, cfg.substeps
-        self.log = Log(_KEYS + (_HILL_KEYS if self.plant.mtu is not None else ()))
+        mtu = self.plant.mtu
+        self.log = Log(_KEYS + (mtu.log_keys() if mtu is not None else ()))
         self.ev = {
             "activation_time_s": None,
             "activation_knee_angle_rad": None,
@@ -417,7 +452,7 @@ class _HumanJump(Scenario):
         """The plant's RK4; with the Hill gastrocnemius engaged, with its fibre state."""
         mtu = self.plant.mtu
         if mtu is not None and mtu.engaged and self.plant.rest_length_m is not None:
-            return mtu.rk4(self.plant, contact, q, v, step.drive, h, n)
+            return mtu.rk4(contact, q, v, step.drive, h, n)
         return super().integrate(contact, q, v, step, h, n)
 
     def before_tick(self, s: HybridState) -> None:
@@ -494,16 +529,7 @@ class _HumanJump(Scenario):
             "inertia_about_com": iyy,
         }
         if self.plant.mtu is not None and self.plant.mtu.engaged:
-            mtu = self.plant.mtu
-            length = self.plant.link_geometry(Contact.FLIGHT, s.q, s.v)[0]
-            self.ev["gastrocnemius_takeoff"] = {
-                "fibre_length_m": mtu.l_ce_m,
-                "activation": mtu.activation,
-                "tension_N": mtu.tension_N(length),
-                "tendon_energy_J": mtu.tendon_energy_J(length),
-                "fibre_passive_energy_J": mtu.muscle.passive_energy_J(mtu.l_ce_m),
-            }
-            mtu.release()
+            self.plant.mtu.release(Contact.FLIGHT, s.q, s.v)
         self.hold = s.q[3:].copy()
         Hf = pin.crba(air, d, s.q)
         self.hold_inertia = 1.0 / np.diag(np.linalg.inv(np.triu(Hf) + np.triu(Hf, 1).T))[3:]
@@ -549,15 +575,8 @@ class _HumanJump(Scenario):
             y_ta_ref_m=out.y_ta_ref_m if out is not None else nan,
             toe_torque_Nm=self.toe_torque if s.contact == Contact.TOE_PIVOT else 0.0,
         )
-        mtu = self.plant.mtu
-        if mtu is not None:
-            on = mtu.engaged
-            self.log.append(
-                gastrocnemius_fibre_length_m=mtu.l_ce_m if on else nan,
-                gastrocnemius_activation=mtu.activation if on else 0.0,
-                gastrocnemius_link_work_J=mtu.link_work_J,
-                gastrocnemius_fibre_work_J=mtu.fibre_work_J,
-            )
+        if self.plant.mtu is not None:
+            self.log.append(**self.plant.mtu.log_row(s.contact, s.q, s.v))
         if apex:
             self.ev["apex_time_s"] = s.t
         return apex
@@ -587,9 +606,8 @@ def _run_unguarded(
             for key in _KEYS:
                 sc.log[key] = list(prefix.log[key][:k0])
             if sc.plant.mtu is not None:
-                for key in _HILL_KEYS:
-                    fill = math.nan if key == "gastrocnemius_fibre_length_m" else 0.0
-                    sc.log[key] = [fill] * k0
+                for key in sc.plant.mtu.log_keys():
+                    sc.log[key] = [math.nan if key.endswith("fibre_length_m") else 0.0] * k0
             sc.ev["max_toe_torque_Nm"] = max(prefix.toe_torques[:k0], default=0.0)
             sc.knee_max = max(st[0][2] for st in prefix.states[: k0 + 1])
     state = HybridState(0.0, Contact.TOE_PIVOT, q, v, np.zeros(2))
@@ -692,7 +710,7 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
     if cfg.soleus is not None:  # only with the option: the chapter's summary is unchanged
         s["soleus"] = _soleus_summary(cfg.soleus, log, ev)
     if _hill(cfg):
-        s["gastrocnemius"] = _hill_summary(cfg, log, ev)
+        s["plantarflexors"] = _hill_summary(cfg, log, ev)
     return s
 
 
@@ -701,39 +719,13 @@ def _hill(cfg: HumanJumpConfig) -> bool:
 
 
 def _hill_summary(cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
-    """The Hill gastrocnemius: parameters, engagement, fibre excursion, force and work."""
-    m = cfg.gastrocnemius_muscle
+    """The Hill units: parameters, engagement, fibre excursion, force (see human_muscle)."""
+    mtu = ev.get("plantarflexors")
+    if mtu is None:
+        return {"engagement": None}
     t = np.asarray(log["t"])
-    lce = np.asarray(log["gastrocnemius_fibre_length_m"], float)
-    force = np.asarray(log["link_force_N"], float)
-    eng = ev.get("gastrocnemius_engagement")
-    to = ev.get("gastrocnemius_takeoff")
-    ka = _logged_activation_tick(t, ev)
-    K = int(np.argmin(np.abs(t - ev["takeoff"]["t"]))) if ev["takeoff"] else len(t)
-    on = slice(ka, K) if ka is not None else slice(0, 0)
-    slack_before_to = None
-    if ka is not None and K > ka:
-        taut = np.flatnonzero(force[on] > 0.0)
-        last = ka + int(taut[-1]) if len(taut) else ka
-        slack_before_to = float(t[min(K, len(t) - 1)] - t[last]) if last + 1 < K else 0.0
-    lo = m.optimal_fibre_length_m
-    vce = np.diff(lce[on]) / np.diff(t[on]) if K - (ka or 0) > 1 else np.zeros(0)
-    return {
-        "model": "hill",
-        "name": m.name,
-        "max_force_N": m.max_force_N,
-        "optimal_fibre_length_m": lo,
-        "max_shortening_speed_m_per_s": m.max_speed_m_per_s,
-        "tendon_slack_length_m": ev.get("gastrocnemius_slack_length_m"),
-        "engagement": eng,
-        "fibre_length_at_activation_lopt": eng["fibre_length_m"] / lo if eng else None,
-        "fibre_length_at_takeoff_lopt": to["fibre_length_m"] / lo if to else None,
-        "min_fibre_length_lopt": float(np.nanmin(lce[on]) / lo) if K > (ka or K) else None,
-        "max_fibre_shortening_speed_m_per_s": float(max(-vce.min(), 0.0)) if len(vce) else None,
-        "peak_tendon_force_N": float(force[on].max()) if K > (ka or K) else None,
-        "tendon_slack_before_takeoff_s": slack_before_to,
-        "takeoff": to,
-    }
+    to = ev["takeoff"]
+    return mtu.summary(log, to["t"] if to else None, _logged_activation_tick(t, ev))
 
 
 def _soleus_ticks(log: dict, ev: dict) -> tuple[int, int] | None:
@@ -879,35 +871,18 @@ def _energy_balance(
         out["soleus_work_J"] = _soleus_work_J(log, ev)
     if hill:
         out.update(_hill_energy(log, ev, K, ka))
-        out["residual_J"] = de - (w_muscle + w_toe + w_passive + out["link_work_J"] - lost)
+        w_units = out["link_work_J"] + out.get("soleus_mtu_work_J", 0.0)
+        out["residual_J"] = de - (w_muscle + w_toe + w_passive + w_units - lost)
     return out
 
 
 def _hill_energy(log: dict, ev: dict, K: int, ka: int | None) -> dict:
-    """The Hill gastrocnemius' share of the energy balance (see :func:`_energy_balance`)."""
-    eng = ev.get("gastrocnemius_engagement")
-    if ka is None or eng is None or K <= ka:
-        return {"gastrocnemius": None}
-    # everything at the logged tick K (the take-off tick, or the last before it without flight)
-    w_link = float(np.asarray(log["gastrocnemius_link_work_J"])[K])
-    w_fibre = float(np.asarray(log["gastrocnemius_fibre_work_J"])[K])
-    k = ev["gastrocnemius_k_N_per_m"]
-    e_t0 = 0.5 * eng["tension_N"] ** 2 / k
-    e_tK = 0.5 * float(np.asarray(log["link_force_N"])[K]) ** 2 / k
-    e_p0 = ev["gastrocnemius_passive_energy_at_engagement_J"]
-    e_pK = ev["gastrocnemius_muscle"].passive_energy_J(
-        float(np.asarray(log["gastrocnemius_fibre_length_m"])[K])
-    )
-    tendon_release = e_t0 - e_tK
-    passive_release = e_p0 - e_pK
-    active = w_fibre + (e_pK - e_p0)  # P_CE = P_fibre + dE_pass/dt
-    return {
-        "link_work_J": w_link,
-        "gastrocnemius": {
-            "fibre_active_work_J": active,
-            "fibre_passive_energy_release_J": passive_release,
-            "tendon_energy_release_J": tendon_release,
-            "tendon_energy_at_activation_J": e_t0,
-            "split_residual_J": w_link - (active + passive_release + tendon_release),
-        },
-    }
+    """The Hill units' share of the energy balance (see :func:`_energy_balance`)."""
+    mtu = ev.get("plantarflexors")
+    split = mtu.energy(log, K, ka) if mtu is not None else None
+    if split is None:
+        return {"plantarflexors": None}
+    out: dict = {"link_work_J": split["gastrocnemius"]["mtu_work_J"], "plantarflexors": split}
+    if "soleus" in split:
+        out["soleus_mtu_work_J"] = split["soleus"]["mtu_work_J"]
+    return out

@@ -32,6 +32,7 @@ from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable, write_result
 from jumpctl.model.human import SOLEUS, HumanDescription, HumanLink, HumanSubject
 from jumpctl.model.link import Activation, series_stiffness
+from jumpctl.model.muscle import SOLEUS_FIBRE
 from jumpctl.study.csvdata import write_columns
 from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
 from jumpctl.study.recordings import analyze_emg, analyze_plate, analyze_vibration, ankle_on_clock
@@ -98,6 +99,7 @@ def analyze_session(
     toe_pivot: str = "mtp",
     soleus: str | None = None,
     gastrocnemius: str = "isometric",
+    soleus_fibre: bool = False,
 ) -> dict:
     """The chapter's pipeline on one subject's recordings; writes results into ``out_dir``.
 
@@ -131,6 +133,8 @@ def analyze_session(
             (:data:`jumpctl.sim.human.GASTROCNEMIUS_MODELS`): ``"isometric"`` (the chapter's
             locked link) or ``"hill"`` (a Hill fibre in series with the measured k_AT, an
             option beyond the chapter; the sweep keeps the chapter's model).
+        soleus_fibre: With ``gastrocnemius="hill"``: add the soleus as a second fibre on the
+            Achilles tendon (:data:`jumpctl.model.muscle.SOLEUS_FIBRE`; excludes ``soleus``).
 
     Outputs: ``summary.json``, ``measured.csv`` (processed signals), ``human.urdf``; with the
     simulation ``trajectory.npz``; with the sweep ``sweep/``.
@@ -144,6 +148,10 @@ def analyze_session(
         raise ParameterError("soleus", soleus, "must be None, 'cog' or 'ankle'")
     if gastrocnemius not in ("isometric", "hill"):
         raise ParameterError("gastrocnemius", gastrocnemius, "must be 'isometric' or 'hill'")
+    if soleus_fibre and (gastrocnemius != "hill" or soleus is not None):
+        raise ParameterError(
+            "soleus_fibre", soleus_fibre, "needs gastrocnemius='hill' and no torque soleus"
+        )
     if not (math.isfinite(emg_lowpass_Hz) and 0 < emg_lowpass_Hz < 200):
         raise ParameterError("emg_lowpass_Hz", emg_lowpass_Hz, "must be in (0, 200) Hz")
     pa = analyze_plate(plate, rate_Hz=plate_rate_Hz)
@@ -246,6 +254,7 @@ def analyze_session(
                     soleus=SOLEUS if soleus is not None else None,
                     y_a_ref=y_a_ref,
                     gastrocnemius=gastrocnemius,
+                    soleus_fibre=SOLEUS_FIBRE if soleus_fibre else None,
                 ),
                 leg,
             )

@@ -102,41 +102,74 @@ def test_tendon_slack_length_and_bad_parameters():
         HillMuscle("x", 1.0, 0.05, 12.0, preactivation=0.0)
 
 
-def test_engagement_is_isometric_and_caps_at_full_activation():
-    mtu = MuscleTendon(M, 8e5, 0.42)
-    L = 0.42 + LO + 1000.0 / 8e5
-    e = mtu.engage(L, 1000.0)  # a fibre at l_opt carrying a third of F_max
-    assert e["tension_N"] == 1000.0 and e["shortfall_N"] == 0.0
-    assert e["fibre_length_m"] == pytest.approx(LO)
-    assert e["activation"] == pytest.approx(1000.0 / M.max_force_N)
-    v_ce, da, t, _, _ = mtu.rates(L, 0.0, mtu.l_ce_m, mtu.activation)
-    assert t == pytest.approx(1000.0) and v_ce == pytest.approx(0.0, abs=1e-12)
-    assert da == pytest.approx((1 - e["activation"]) / M.activation_time_constant_s)
-    # more than the fibre can hold: a = 1, tendon force = fibre's isometric force there
-    e = mtu.engage(L, 5000.0)
-    assert e["activation"] == 1.0 and e["shortfall_N"] > 0
-    lce = e["fibre_length_m"]
-    assert lce == pytest.approx(L - 0.42 - e["tension_N"] / 8e5, abs=1e-12)
-    assert fibre_force_N(M, 1.0, lce) == pytest.approx(e["tension_N"], rel=1e-7)
-    assert e["tension_N"] + e["shortfall_N"] == pytest.approx(5000.0)
+def _unit(k=8e5, ls=0.42, L=None):
+    """One unit on a fixed path of length L (no skeleton): geometry (L, 0, [1])."""
+    return MuscleTendon("gastrocnemius", M, k, ls, lambda c, q, v: (L, 0.0, np.array([1.0])))
+
+
+def test_isometric_force_and_engagement_state():
+    k, ls = 8e5, 0.42
+    L = ls + LO + 1000.0 / k
+    u = _unit(k, ls, L)
+    a = 1000.0 / M.max_force_N  # a fibre at l_opt carrying a third of F_max
+    t = u.isometric_force_N(L, a)
+    assert t == pytest.approx(1000.0, rel=1e-7)
+    assert u.set_isometric(L, a) == t
+    assert u.l_ce_m == pytest.approx(LO, abs=1e-9) and u.activation == a
+    v_ce, da, t2, p_mtu, p_fib = u.rates(L, 0.0, u.l_ce_m, u.activation)
+    assert t2 == pytest.approx(t) and v_ce == pytest.approx(0.0, abs=1e-9)
+    assert da == pytest.approx((1 - a) / M.activation_time_constant_s)
+    assert p_mtu == 0.0 and p_fib == pytest.approx(0.0, abs=1e-6)
+    # at full activation on the ascending limb: the fibre's own isometric force there
+    t1 = u.isometric_force_N(L, 1.0)
+    lce = L - ls - t1 / k
+    assert lce < LO and fibre_force_N(M, 1.0, lce) == pytest.approx(t1, rel=1e-7)
     with pytest.raises(SimulationError, match="fibre"):
-        mtu.engage(0.40, 0.0)
+        u.isometric_force_N(0.40, 1.0)
+
+
+def test_common_activation_engagement_holds_the_moment_or_reports_the_shortfall():
+    """Two units on one ankle: one activation a₀ with Σ T_i(a₀) r_i = the requested moment."""
+    from jumpctl.model.muscle import SOLEUS_FIBRE
+    from jumpctl.sim.human_muscle import Plantarflexors
+
+    class _Leg:
+        @staticmethod
+        def n_base(contact):
+            return 0
+
+    g = MuscleTendon("gastrocnemius", M, 2e5, 0.42, lambda c, q, v: (0.47, 0.0, np.array([0.04])))
+    s = MuscleTendon(
+        "soleus", SOLEUS_FIBRE, 6e5, 0.27, lambda c, q, v: (0.31, 0.0, np.array([0.05]))
+    )
+    pf = Plantarflexors([g, s], _Leg(), passive=False)
+    e = pf.engage(None, np.zeros(1), np.zeros(1), 150.0)
+    assert e["held_ankle_moment_Nm"] == pytest.approx(150.0, rel=1e-9)
+    assert 0.01 < e["activation"] < 1.0 and e["shortfall_ankle_moment_Nm"] < 1e-6
+    assert g.activation == s.activation == e["activation"]
+    for u, r in ((g, 0.04), (s, 0.05)):
+        t = e["units"][u.name]["tension_N"]
+        assert t == pytest.approx(u.isometric_force_N(u.geometry(None, 0, 0)[0], e["activation"]))
+        assert e["units"][u.name]["ankle_moment_arm_m"] == r
+    e = pf.engage(None, np.zeros(1), np.zeros(1), 1e5)  # more than both can hold
+    assert e["activation"] == 1.0
+    assert e["held_ankle_moment_Nm"] + e["shortfall_ankle_moment_Nm"] == pytest.approx(1e5)
 
 
 def test_fixed_length_contraction_settles_on_the_isometric_force():
-    """An MTU held at constant length (an isometric contraction): from a = 0.2 the fibre
-    shortens against the tendon until it carries its full isometric force; the fibre's work
-    then equals the energy the tendon stored (no skeleton, no passive force: l_CE < l_opt).
+    """An MTU held at constant length (an isometric contraction): from a low activation the
+    fibre shortens against the tendon until it carries its full isometric force; the fibre's
+    work then equals the energy the tendon stored (no skeleton, no passive force: l_CE < l_opt).
     """
-    k = 8e5
-    mtu = MuscleTendon(M, k, 0.42)
-    L = 0.42 + LO  # fibre at l_opt with a slack tendon
-    e = mtu.engage(L, 0.2 * 0.4 * M.max_force_N)
-    x = np.array([mtu.l_ce_m, mtu.activation, 0.0])
-    e_t0 = 0.5 * e["tension_N"] ** 2 / k
+    k, ls = 8e5, 0.42
+    L = ls + LO  # fibre at l_opt with a slack tendon
+    u = _unit(k, ls, L)
+    t0 = u.set_isometric(L, 0.2)
+    x = np.array([u.l_ce_m, u.activation, 0.0])
+    e_t0 = 0.5 * t0**2 / k
 
     def f(x):
-        v_ce, da, t, _, p_fib = mtu.rates(L, 0.0, x[0], x[1])
+        v_ce, da, t, _, p_fib = u.rates(L, 0.0, x[0], x[1])
         return np.array([v_ce, da, p_fib])
 
     h = 1e-4
@@ -146,8 +179,17 @@ def test_fixed_length_contraction_settles_on_the_isometric_force():
         k3 = f(x + 0.5 * h * k2)
         k4 = f(x + h * k3)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    t_end = mtu.tension_N(L, x[0])
+    t_end = u.tension_N(L, x[0])
     assert x[1] == pytest.approx(1.0, abs=1e-9)
     assert t_end == pytest.approx(fibre_force_N(M, 1.0, x[0]), rel=1e-6)
+    assert t_end == pytest.approx(u.isometric_force_N(L, 1.0), rel=1e-6)
     assert x[0] < LO  # it shortened
     assert x[2] == pytest.approx(0.5 * t_end**2 / k - e_t0, rel=1e-6)
+
+
+def test_tendon_stiffness_shares_follow_fmax_over_slack_length():
+    from jumpctl.model.muscle import SOLEUS_FIBRE, tendon_stiffness_shares
+
+    sh = tendon_stiffness_shares((M, SOLEUS_FIBRE), (0.40, 0.26))
+    assert sum(sh) == pytest.approx(1.0)
+    assert sh[1] / sh[0] == pytest.approx((8000 / 0.26) / (3000 / 0.40))

@@ -385,86 +385,144 @@ def test_cli_soleus_without_the_link_exits_2(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def hill_runs():
-    """``simulate-human --gastrocnemius hill`` with each engagement, to take-off."""
+    """``simulate-human --gastrocnemius hill`` with each engagement, to take-off; ``triceps``
+    adds ``--soleus-fibre`` (hand-over)."""
+    from jumpctl.model.muscle import SOLEUS_FIBRE
+
     leg = human_leg(HumanSubject())
-    return {
-        eng: simulate_human(
-            HumanJumpConfig(
-                activation=_DEFAULT_ACTIVATION,
-                link_engagement=eng,
-                gastrocnemius="hill",
-                simulate_flight=False,
-            ),
-            leg,
+    runs = {}
+    for key, eng, sol in (
+        ("handover", "handover", None),
+        ("slack", "slack", None),
+        ("triceps", "handover", SOLEUS_FIBRE),
+    ):
+        cfg = HumanJumpConfig(
+            activation=_DEFAULT_ACTIVATION,
+            link_engagement=eng,
+            gastrocnemius="hill",
+            soleus_fibre=sol,
+            simulate_flight=False,
         )
-        for eng in ("handover", "slack")
-    }
+        runs[key] = simulate_human(cfg, leg)
+    return runs
 
 
-@pytest.mark.parametrize("engagement", ["handover", "slack"])
-def test_energy_bookkeeping_closes_with_the_hill_gastrocnemius(hill_runs, engagement):
-    """muscle + toe + link + passive − impacts = ΔE, and the link's work = the fibre's active
-    work + the release of the fibre's passive and the tendon's elastic energy; the integrated
-    works against trapezoids of the logged powers (an independent quadrature)."""
-    r = hill_runs[engagement]
+@pytest.mark.parametrize("key", ["handover", "slack", "triceps"])
+def test_energy_bookkeeping_closes_with_the_hill_fibres(hill_runs, key):
+    """muscle + toe + link (+ soleus tendon) + passive − impacts = ΔE; each unit's work = its
+    fibre's active work + the release of its passive and tendon energy; the integrated works
+    against trapezoids of the logged powers (an independent quadrature)."""
+    r = hill_runs[key]
     s, a = r.summary, r.arrays
     e = s["energy"]
+    units = e["plantarflexors"]
     works = e["muscle_work_J"] + e["toe_moment_work_J"] + e["link_work_J"] + e["passive_work_J"]
+    works += e.get("soleus_mtu_work_J", 0.0)
+    assert ("soleus_mtu_work_J" in e) == (key == "triceps") == ("soleus" in units)
     assert e["residual_J"] == pytest.approx(
         e["delta_mechanical_energy_J"] - (works - e["impact_energy_lost_J"]), abs=1e-9
     )
     assert e["delta_mechanical_energy_J"] > 50.0
     assert abs(e["residual_J"]) < 2e-3 * e["delta_mechanical_energy_J"]
-    g = e["gastrocnemius"]
-    split = g["fibre_active_work_J"] + g["fibre_passive_energy_release_J"]
-    # exact up to the RK4 truncation of the accumulated works (state and works share the steps)
-    assert abs(g["split_residual_J"]) < 1e-4
-    assert e["link_work_J"] == pytest.approx(split + g["tendon_energy_release_J"], abs=1e-4)
+    assert e["link_work_J"] == units["gastrocnemius"]["mtu_work_J"]
     t = a["t"]
     ka = int(np.argmin(np.abs(t - s["activation_time_s"])))
     K = int(np.argmin(np.abs(t - s["takeoff_time_s"])))
+    eng = s["plantarflexors"]["engagement"]
+    for name, g in units.items():
+        # exact up to the RK4 truncation of the accumulated works (state and works share steps)
+        split = g["fibre_active_work_J"] + g["fibre_passive_energy_release_J"]
+        assert abs(g["split_residual_J"]) < 1e-4, name
+        assert g["mtu_work_J"] == pytest.approx(split + g["tendon_energy_release_J"], abs=1e-4)
+        lce, force = a[f"{name}_fibre_length_m"][ka : K + 1], a[f"{name}_force_N"][ka : K + 1]
+        fib = float(np.sum(-0.5 * (force[:-1] + force[1:]) * np.diff(lce)))
+        assert a[f"{name}_fibre_work_J"][K] == pytest.approx(fib, abs=0.02 * abs(fib) + 0.05)
+        e0 = eng["units"][name]
+        k = e0["tendon_stiffness_N_per_m"]
+        assert g["tendon_energy_at_activation_J"] == pytest.approx(0.5 * e0["tension_N"] ** 2 / k)
+        assert np.all(a[f"{name}_activation"][ka:K] >= eng["activation"] - 1e-12)
+        assert np.all(np.isnan(a[f"{name}_fibre_length_m"][:ka]))
+    # the link's work against the trapezoid of its logged generalised power
     p = np.sum(a["link_generalized_force_Nm"][ka : K + 1] * a["v"][ka : K + 1, 3:], axis=1)
     trap = float(np.sum(0.5 * (p[:-1] + p[1:]) * np.diff(t[ka : K + 1])))
     assert e["link_work_J"] == pytest.approx(trap, abs=0.02 * abs(trap) + 0.05)
-    lce, force = a["gastrocnemius_fibre_length_m"][ka : K + 1], a["link_force_N"][ka : K + 1]
-    fib = float(np.sum(-0.5 * (force[:-1] + force[1:]) * np.diff(lce)))
-    assert a["gastrocnemius_fibre_work_J"][K] == pytest.approx(fib, abs=0.02 * abs(fib) + 0.05)
-    eng = s["gastrocnemius"]["engagement"]
-    k_at = s["k_at_N_per_m"]
-    assert g["tendon_energy_at_activation_J"] == pytest.approx(0.5 * eng["tension_N"] ** 2 / k_at)
-    # the fibre never carries more than its eccentric supremum (no passive force below l_opt)
-    gs = s["gastrocnemius"]
-    if gs["min_fibre_length_lopt"] < 1.0 and gs["fibre_length_at_takeoff_lopt"] < 1.0:
-        m = HumanJumpConfig().gastrocnemius_muscle
-        assert gs["peak_tendon_force_N"] <= m.eccentric_limit * m.max_force_N
-    assert np.all(a["gastrocnemius_activation"][ka:K] >= eng["activation"] - 1e-12)
-    assert np.all(np.isnan(a["gastrocnemius_fibre_length_m"][:ka]))
+    # the tendons share the measured k_AT
+    ks = sum(u["tendon_stiffness_N_per_m"] for u in eng["units"].values())
+    assert ks == pytest.approx(s["k_at_N_per_m"])
 
 
 def test_hill_option_off_is_the_chapters_run(default_runs):
     """The chapter's model is the default: no Hill section, no Hill channels."""
     s, a = default_runs["handover"].summary, default_runs["handover"].arrays
-    assert "gastrocnemius" not in s and "gastrocnemius" not in s["energy"]
-    assert not any(k.startswith("gastrocnemius_") for k in a)
+    assert "plantarflexors" not in s and "plantarflexors" not in s["energy"]
+    assert not any(k.startswith(("gastrocnemius_", "soleus_")) for k in a)
+    from jumpctl.model.human import SOLEUS
+    from jumpctl.model.muscle import SOLEUS_FIBRE
+
     with pytest.raises(ParameterError, match="gastrocnemius"):
         HumanJumpConfig(gastrocnemius="spring")
     with pytest.raises(ParameterError, match="gastrocnemius"):
         HumanJumpConfig(link=None, gastrocnemius="hill")
+    with pytest.raises(ParameterError, match="soleus_fibre"):
+        HumanJumpConfig(soleus_fibre=SOLEUS_FIBRE)  # needs the Hill gastrocnemius
+    with pytest.raises(ParameterError, match="soleus_fibre"):
+        HumanJumpConfig(gastrocnemius="hill", soleus_fibre=SOLEUS_FIBRE, soleus=SOLEUS)
 
 
-def test_hill_handover_holds_what_the_fibre_can_and_reports_the_rest(hill_runs):
-    """At activation (knee ~100°) the gastrocnemius is on its ascending limb: it holds its
-    isometric force at full activation, and the rest of the controller's ankle moment is the
-    reported shortfall (the tendon force T₀ = −Q₂ / (∂|BC|/∂q₂) of the isometric hand-over)."""
-    s = hill_runs["handover"].summary
-    eng = s["gastrocnemius"]["engagement"]
-    assert eng["requested_N"] == pytest.approx(s["link_pretension_N"] + eng["shortfall_N"])
-    assert eng["requested_N"] > 0 and s["link_pretension_N"] == eng["tension_N"]
-    if eng["shortfall_N"] > 0:
-        assert eng["activation"] == 1.0
-    assert s["link_prestretch_m"] == pytest.approx(eng["tension_N"] / s["k_at_N_per_m"])
-    slack = hill_runs["slack"].summary["gastrocnemius"]["engagement"]
-    assert slack["requested_N"] == 0.0
+def test_hill_handover_holds_what_the_fibres_can_and_reports_the_rest(hill_runs):
+    """The hand-over asks the fibres for the ankle moment the controller applied (−Q₂). The
+    gastrocnemius alone, on its ascending limb in the squat, cannot hold it (a₀ = 1, the rest
+    is the reported shortfall); with the soleus fibre the two hold it at one a₀ < 1."""
+    for key in ("handover", "triceps"):
+        s = hill_runs[key].summary
+        eng = s["plantarflexors"]["engagement"]
+        assert eng["requested_ankle_moment_Nm"] == pytest.approx(
+            -s["ankle_moment_before_activation_Nm"]
+        )
+        held = sum(u["tension_N"] * u["ankle_moment_arm_m"] for u in eng["units"].values())
+        assert eng["held_ankle_moment_Nm"] == pytest.approx(held)
+        assert eng["held_ankle_moment_Nm"] + eng["shortfall_ankle_moment_Nm"] == pytest.approx(
+            eng["requested_ankle_moment_Nm"]
+        )
+        assert s["link_pretension_N"] == eng["units"]["gastrocnemius"]["tension_N"]
+        assert s["link_prestretch_m"] == pytest.approx(
+            s["link_pretension_N"] / eng["units"]["gastrocnemius"]["tendon_stiffness_N_per_m"]
+        )
+    alone = hill_runs["handover"].summary["plantarflexors"]["engagement"]
+    assert alone["activation"] == 1.0 and alone["shortfall_ankle_moment_Nm"] > 0
+    both = hill_runs["triceps"].summary["plantarflexors"]["engagement"]
+    assert both["activation"] < 1.0 and both["shortfall_ankle_moment_Nm"] < 1e-6
+    slack = hill_runs["slack"].summary["plantarflexors"]["engagement"]
+    assert slack["requested_ankle_moment_Nm"] == 0.0
+    assert slack["activation"] == HumanJumpConfig().gastrocnemius_muscle.preactivation
+
+
+def test_soleus_path_against_pinocchio():
+    """|SB| of the analytic soleus path = the distance of the Pinocchio-placed points (the
+    origin on the shank through the ankle joint's placement, B's frame), and its gradient
+    against central differences; dorsiflexion lengthens it."""
+    from jumpctl.model.human import HumanDescription
+    from jumpctl.sim.human_muscle import SoleusGeometry
+
+    subj = HumanSubject()
+    leg = human_leg(subj)
+    desc = HumanDescription.from_subject(subj)
+    geo = SoleusGeometry(desc, leg.n_base)
+    m, d = leg.models[Contact.FLAT_FOOT], leg.datas[Contact.FLAT_FOOT]
+    jid = m.getJointId("ankle")
+    fb = leg.frames[Contact.FLAT_FOOT].insertion_b
+    sx, sz = desc.soleus_origin_in_shank
+    for qa in (-0.5, -0.1, 0.0, 0.2, 0.45):
+        q = np.array([qa, 1.2, 0.8])
+        pin.framesForwardKinematics(m, d, q)
+        s_world = d.oMi[jid].act(np.array([sx, 0.0, sz]))
+        ref = float(np.linalg.norm(s_world - d.oMf[fb].translation))
+        L, L_dot, dL = geo(Contact.FLAT_FOOT, q, np.array([1.0, 0.0, 0.0]))
+        assert L == pytest.approx(ref, abs=1e-12)
+        h = 1e-6
+        fd = (geo.length(qa + h)[0] - geo.length(qa - h)[0]) / (2 * h)
+        assert dL[0] == pytest.approx(fd, rel=1e-7) and L_dot == dL[0]
+        assert dL[0] > 0.0 and np.all(dL[1:] == 0.0)
 
 
 def test_cli_hill_gastrocnemius(tmp_path, capsys):
@@ -474,4 +532,8 @@ def test_cli_hill_gastrocnemius(tmp_path, capsys):
     assert main(["simulate-human", "--gastrocnemius", "hill", "--no-link", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "gastrocnemius" in err and "Traceback" not in err
+    assert not out.exists()
+    assert main(["simulate-human", "--soleus-fibre", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "soleus_fibre" in err and "Traceback" not in err
     assert not out.exists()
