@@ -283,7 +283,9 @@ def test_default_takeoff_is_vertical(default_runs):
     "torques a subject can stop with, so the default is unchanged. With the Hill gastrocnemius "
     "(--gastrocnemius hill): knee 30.5, hip 30.2 deg, ankle 4.7 deg dorsiflexed, foot pitch "
     "14.1 deg, one heel strike, 0.30 m/s forward, 0.109 m (its fibre at 0.59 l_opt at "
-    "activation holds 0.92 of the 3.52 kN hand-over)",
+    "activation holds 38 of the 144 N.m hand-over); with the soleus fibre as well "
+    "(--soleus-fibre): knee 41.3, hip 41.3 deg, ankle 4.8 deg plantarflexed, foot 25.3 deg, no "
+    "heel strike, 0.05 m/s, -3.3 kg.m2/s, 0.1085 m",
 )
 def test_default_takeoff_posture_is_that_of_a_maximal_jump(default_runs):
     p = default_runs["handover"].summary["takeoff_posture"]

@@ -183,13 +183,26 @@ _HILL_REASON = (
     "series with the measured k_AT 0.80 MN/m): simulated 0.191 m against 0.304 m (-37.1 %, "
     "the locked link -47.9 %); take-off at 2.13 m/s, knee 28.4 deg, foot pitch 10.1 deg "
     "(measured 50), 0.14 m/s forward, -11.6 kg.m2/s. At activation (knee 106 deg) |BC| puts the "
-    "fibre at 0.65 l_opt, on its ascending limb: at full activation it holds 1.42 kN of the "
-    "4.96 kN tendon force that carries the controller's ankle moment, so 3.54 kN of it is lost "
-    "at once, the foot pitch falls and the ankle never plantarflexes as the subject's does; the "
-    "fibre is stretched to 0.85 l_opt (eccentric, -33.8 J of fibre work) while the knee "
-    "extends. With the torque soleus as well (--soleus cog / ankle): -36.2 % / -40.0 %. "
-    "Missing next: the muscle that carries the ankle moment in a deep squat, the soleus, as a "
-    "fibre in series with the same Achilles tendon"
+    "fibre at 0.65 l_opt, on its ascending limb: at full activation it holds 55 of the 193 N.m "
+    "ankle moment the controller applied, so 138 N.m are lost at once, the foot pitch falls "
+    "and the ankle never plantarflexes as the subject's does; the fibre is stretched to 0.85 "
+    "l_opt (eccentric, -33.8 J of fibre work) while the knee extends, and the unbounded knee "
+    "torque that holds y_TA does the rest (212 J of joint work). With the torque soleus as "
+    "well (--soleus cog / ankle): -36.2 % / -40.0 %"
+)
+_TRICEPS_REASON = (
+    "measured with --gastrocnemius hill --soleus-fibre (Geyer & Herr 2010's soleus, 2 x 4000 N, "
+    "l_opt 0.04 m, v_max 6 l_opt/s, from Delp's tibial origin, its tendon sharing k_AT by "
+    "F_max/l_s: 0.65 of 0.80 MN/m): simulated 0.174 m (-42.8 %); the hand-over is held "
+    "(common activation 0.56, soleus 4.54 kN at 1.03 l_opt, gastrocnemius 0.59 kN at 0.61), no "
+    "heel strike, take-off vertical (0.06 m/s, -4.7 kg.m2/s) but at 2.09 m/s with the knee at "
+    "46 deg and the foot at 28 deg. The soleus fibre shortens at up to 0.229 m/s against its "
+    "v_max of 0.24 m/s (1.03 -> 0.68 l_opt) and its tendon is unloaded at take-off: 13.8 J of "
+    "fibre work + 16.0 J of tendon recoil. Not results, bounds (the parameters stay Geyer & "
+    "Herr's): soleus v_max 10 / 20 / 100 l_opt/s gives -33.9 / -22.8 / -12.1 %, F_max x 1.5 "
+    "-41.4 %: the fibre is too slow, not too weak. Geyer & Herr's soleus fibre sees only "
+    "rho = 0.5 of the joint's length change (their moment arm model); the straight path here "
+    "has rho = 1 (a rho < 1 with the full moment arm would not conserve energy)"
 )
 
 
@@ -199,6 +212,7 @@ _HILL_REASON = (
     [
         pytest.param("isometric", marks=pytest.mark.xfail(strict=True, reason=_ISOMETRIC_REASON)),
         pytest.param("hill", marks=pytest.mark.xfail(strict=True, reason=_HILL_REASON)),
+        pytest.param("hill+soleus", marks=pytest.mark.xfail(strict=True, reason=_TRICEPS_REASON)),
     ],
 )
 def test_analytic_subject_is_simulated_within_10_percent(
@@ -208,8 +222,12 @@ def test_analytic_subject_is_simulated_within_10_percent(
     if gastrocnemius == "isometric":
         s, _ = analytic_analysis
     else:
-        s = _analyze(analytic_recording[0], tmp_path / "out", gastrocnemius=gastrocnemius)
-        assert s["gastrocnemius"]["model"] == "hill"
+        fibre = gastrocnemius == "hill+soleus"
+        s = _analyze(
+            analytic_recording[0], tmp_path / "out", gastrocnemius="hill", soleus_fibre=fibre
+        )
+        assert s["plantarflexors"]["gastrocnemius"]["model"] == "hill"
+        assert ("soleus" in s["plantarflexors"]) == fibre
     rel = s["simulated_jump_height_m"] / s["measured_jump_height_m"] - 1
     assert abs(rel) < 0.10, f"simulated {rel:+.1%} from the measured jump"
 
