@@ -28,6 +28,16 @@ the hand-over is reported (``energy.link_prestretch_energy_J``); in a subject it
 the plantarflexors carrying that moment before activation, which the model's joint torque does
 without a tendon.
 
+**Hill fibres instead of the locked link** (``HumanJumpConfig.gastrocnemius = "hill"``, an
+option; the chapter's model stays the default). The gastrocnemius is a Hill contractile
+element (Geyer & Herr 2010) in series with the tendon k_AT along BC, activated at the
+activation instant; ``soleus_fibre`` adds the soleus on the same calcaneal insertion, the two
+tendons sharing the measured k_AT. The fibres' lengths and activations are states integrated
+with (q, q̇); at activation they start isometric at the common activation that carries the
+ankle moment of the hand-over (:mod:`jumpctl.sim.human_muscle`). ``summary.json`` then has a
+``plantarflexors`` section and ``energy.plantarflexors`` (each unit's work split into the
+fibre's active work and the release of its passive and tendon energy).
+
 Phases: on the toes with the foot held at its angle until activation (the chapter's virtual
 toe joint, eq. 8); afterwards the foot turns freely about the toe (a heel strike puts it flat
 on the ground, where it stays until the ground would have to pull the heel down); take-off
