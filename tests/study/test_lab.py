@@ -287,3 +287,24 @@ def test_bad_soleus_task_is_refused(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "o")]) == 2
     assert "--soleus" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_bad_hill_options_are_refused(tmp_path, capsys):
+    from jumpctl.cli import main
+    from jumpctl.exceptions import ParameterError
+
+    for kw, key in (
+        ({"gastrocnemius": "spring"}, "gastrocnemius"),
+        ({"soleus_fibre": True}, "soleus_fibre"),  # needs the Hill gastrocnemius
+        ({"gastrocnemius": "hill", "soleus_fibre": True, "soleus": "cog"}, "soleus_fibre"),
+    ):
+        with pytest.raises(ParameterError, match=key):
+            analyze_session(tmp_path / "none.csv", None, None, tmp_path / "out", 1.8, **kw)
+    argv = ["analyze", "--plate", str(tmp_path / "p.csv"), "--soleus-fibre"]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "soleus_fibre" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists() and not (tmp_path / "out").exists()
+    argv = ["analyze", "--plate", str(tmp_path / "p.csv"), "--gastrocnemius", "spring"]
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    assert "--gastrocnemius" in capsys.readouterr().err
