@@ -387,7 +387,9 @@ def human_prefix(cfg: HumanJumpConfig, leg: LegModel | None = None) -> HumanPref
     (:func:`simulate_human` with ``prefix=``): before its activation a run is identical to it.
     """
     leg = leg or human_leg(cfg.subject)
-    cfg_no = replace(cfg, link=None, simulate_flight=False, gastrocnemius="isometric")
+    cfg_no = replace(
+        cfg, link=None, simulate_flight=False, gastrocnemius="isometric", soleus_fibre=None
+    )
     log, ev, states = _run(leg, cfg_no, keep_states=True)
     return HumanPrefix(len(states), states, log, ev["toe_torques"])
 

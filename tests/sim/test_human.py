@@ -539,3 +539,21 @@ def test_cli_hill_gastrocnemius(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "soleus_fibre" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_hill_prefix_run_equals_full_run(hill_runs):
+    """A sweep's shared no-activation prefix gives the same Hill run (fibre channels included)."""
+    from jumpctl.model.muscle import SOLEUS_FIBRE
+
+    cfg = HumanJumpConfig(
+        activation=_DEFAULT_ACTIVATION,
+        gastrocnemius="hill",
+        soleus_fibre=SOLEUS_FIBRE,
+        simulate_flight=False,
+    )
+    leg = human_leg(cfg.subject)
+    r = simulate_human(cfg, leg, prefix=human_prefix(cfg, leg))
+    full = hill_runs["triceps"]
+    assert r.summary["jump_height_m"] == full.summary["jump_height_m"]
+    for k, arr in full.arrays.items():
+        assert np.allclose(arr, r.arrays[k], rtol=1e-12, atol=1e-12, equal_nan=True), k
