@@ -52,8 +52,9 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 from jumpctl.ocp.compiled import cache_key, compiled_library, default_cache_dir
-from jumpctl.ocp.library import PhaseLibrary
+from jumpctl.ocp.library import PhaseLibrary, heel_z_of_state, impact_functions
 from jumpctl.ocp.phases import (
     Continuity,
     FixedStart,
@@ -63,7 +64,14 @@ from jumpctl.ocp.phases import (
     add_phase,
     ipopt_options,
 )
-from jumpctl.ocp.rows import actuator_lines, add_point_box, contact_rows, cop_rows, taut_rows
+from jumpctl.ocp.rows import (
+    actuator_lines,
+    add_point_box,
+    contact_rows,
+    cop_rows,
+    taut_rows,
+    trunk_pitch,
+)
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS, make_transcription
 
@@ -76,6 +84,7 @@ __all__ = [
     "JumpOcpSettings",
     "JumpOcp",
     "LAYOUTS",
+    "FLIGHTS",
     "STIFFNESS_BOUNDS_N_PER_M",
     "FreeSquatStart",
 ]
@@ -85,6 +94,14 @@ STIFFNESS_BOUNDS_N_PER_M: dict[str, tuple[float, float]] = {
     "biarticular_leg": (500.0, 60000.0),
     "human": (5e4, 5e6),
 }
+
+#: What of the flight a jump programme plans, and its flight phases (see
+#: :attr:`JumpOcpSettings.flight`).
+FLIGHTS = {"touchdown": 2, "apex": 1, "none": 0}
+
+#: Bounds of a flight phase's duration [s]: wide, the rise's is v_z/g and the descent's ends at
+#: the touchdown (``phase_duration_bounds_s`` is the push-off's).
+FLIGHT_DURATION_BOUNDS_S = (0.01, 1.0)
 
 LAYOUTS: dict[str, tuple[tuple[Contact, bool], ...]] = {
     # the conventional robot has the same three phases (and phase caps) as the link layouts,
@@ -129,7 +146,10 @@ class JumpOcpSettings:
             but in the ``no_link`` layout phases 2 and 3 are the same contact, so their split
             is arbitrary and the bound costs nothing; in ``toe`` it means the link acts for at
             least 10 ms.
-        max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s].
+        max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s]; None (default): no
+            bound. The bound (0.05 until 0.1) stood for "a body attitude the landing can
+            handle"; with the flight phase the landing is checked from the plan's own apex
+            instead (``jumpctl land --from``), see ``flight``.
         trunk_pitch_range_rad: (min, max) trunk pitch in the world during push-off [rad]; keeps
             the optimiser from a jack-knife trunk swing, which is not the jump this robot does.
         allow_countermovement: If False (a squat jump) the COM may not move down in stance.
@@ -143,9 +163,41 @@ class JumpOcpSettings:
         mesh: Interval fractions per phase (each a tuple summing to 1; see
             :attr:`jumpctl.ocp.phases.Phase.fractions`); None: ``nodes_per_phase`` uniform
             intervals in every phase.
-        flight_stop_fraction: Fraction of the ideal deceleration (stall torque over the
-            joint's apparent inertia in flight) assumed available to stop each joint before its
-            extension limit after take-off; the joints brake together, so less than 1.
+        flight: What of the flight the programme plans (the air model, link released, the
+            motors under their torque–speed lines, joint and speed limits and the heel above
+            ground at every collocation point; the leg must brake its joints before their
+            limits with the torques it really has, which replaces the stop rule below):
+
+            * ``"touchdown"`` (default): the rise to the apex (t = v_z/g after take-off, the
+              COM being ballistic) and the descent to the toe's touchdown, toe first with the
+              heel above it (foot pitch ≥ 0) and the trunk within
+              ``touchdown_trunk_pitch_range_rad``: the attitude the landing programme
+              (:mod:`jumpctl.ocp.landing`) starts from. The angular momentum is conserved in
+              flight, so the body's rotation shows at touchdown, not at the apex; planned to
+              the apex only, the optimum took off with −0.35 kg·m²/s, tucked to a knee of 139°,
+              pitched at −184°/s at the apex and ``jumpctl land --from`` found no landing
+              (IPOPT: infeasible).
+            * ``"apex"``: the rise only, ending with the motor joints at rest.
+            * ``"none"``: the plan ends at take-off, with the stop rule (the problem until 0.1).
+        flight_nodes: Intervals of the rise to the apex.
+        descent_nodes: Intervals of the descent (``flight="touchdown"``).
+        flight_effort_weight: Weight of the flight's torque effort Σ ∫ τ² dt in the objective
+            [m/(N²·m²·s)]. The apex is fixed at take-off, so without it every feasible flight
+            is optimal and IPOPT returned one that folded the leg onto its knee and hip limits
+            (140°, 125°) with the foot pitched to its 80° bound at the apex; the dense plan
+            then crossed the limits between collocation points and the mesh did not converge.
+            1e-6 makes the flight the least-effort braking and hold (worth ~1e-4 m).
+        touchdown_trunk_pitch_range_rad: (min, max) trunk pitch in the world at the planned
+            touchdown [rad], the landing programme's own range
+            (:attr:`jumpctl.ocp.landing.LandingSettings.trunk_pitch_range_rad`).
+        flight_mesh_ratio: Each flight interval is this many times longer than the one before
+            (without ``mesh``): the joints brake hard just after take-off and are at rest at the
+            apex, so the first mesh is fine where the motion is fast (with 20 uniform intervals
+            the first ones had state gaps of 0.26, the last 0.002).
+        flight_stop_fraction: With ``flight="none"`` only: fraction of the ideal
+            deceleration (stall torque over the joint's apparent inertia in flight) assumed
+            available to stop each joint before its extension limit after take-off; the
+            joints brake together, so less than 1.
         torque_rate_weight: Weight of Σ‖Δτ‖² over every pair of neighbouring nodes in the
             objective [m/(N·m)²], the torque changes in N·m (the penalty also spans the phase
             boundaries, where the torque is continuous). A regulariser without a physical
@@ -177,13 +229,22 @@ class JumpOcpSettings:
     cop_margin_m: float = 0.01
     squat: SquatSpec = field(default_factory=SquatSpec)
     phase_duration_bounds_s: tuple[float, float] = (0.01, 0.4)
-    max_angular_momentum: float = 0.05
+    max_angular_momentum: float | None = 0.05
     trunk_pitch_range_rad: tuple[float, float] = (math.radians(-10.0), math.radians(45.0))
     allow_countermovement: bool = False
     transcription: str = "collocation"
     substeps: int = 1
     max_interval_s: float | None = None
     mesh: tuple[tuple[float, ...], ...] | None = None
+    flight: str = "apex"
+    flight_nodes: int = 20
+    descent_nodes: int = 10
+    flight_mesh_ratio: float = 1.15
+    flight_effort_weight: float = 1e-6
+    touchdown_trunk_pitch_range_rad: tuple[float, float] = (
+        math.radians(-10.0),
+        math.radians(60.0),
+    )
     flight_stop_fraction: float = 0.5
     torque_rate_weight: float = 1e-5
     max_iter: int = 1000
@@ -206,6 +267,18 @@ class JumpOcpSettings:
             )
         if not (isinstance(self.nodes, int) and self.nodes >= 3):
             raise ParameterError("nodes", self.nodes, "must be an integer >= 3")
+        if self.flight not in FLIGHTS:
+            raise ParameterError("flight", self.flight, f"must be one of {FLIGHTS}")
+        for name in ("flight_nodes", "descent_nodes"):
+            val = getattr(self, name)
+            if not (isinstance(val, int) and val >= 2):
+                raise ParameterError(name, val, "must be an integer >= 2")
+        r = self.flight_mesh_ratio
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and 0.5 <= r <= 2.0):
+            raise ParameterError("flight_mesh_ratio", r, "must be a number in [0.5, 2]")
+        h = self.max_angular_momentum
+        if h is not None and not (math.isfinite(h) and h > 0):
+            raise ParameterError("max_angular_momentum", h, "must be None or a number > 0")
         lo, hi = self.stiffness_bounds_N_per_m
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
             raise ParameterError(
@@ -227,6 +300,10 @@ class JumpOcpSettings:
             raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
         if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
+        for name in ("flight_effort_weight",):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
+                raise ParameterError(name, val, "must be a finite number >= 0")
         w = self.torque_rate_weight
         if not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
             raise ParameterError("torque_rate_weight", w, "must be a finite number >= 0 [m]")
@@ -248,13 +325,28 @@ class JumpOcpSettings:
 
     @property
     def nodes_per_phase(self) -> int:
-        """Intervals in each phase of this layout."""
-        return int(round(self.nodes * 3 / len(self.phases)))
+        """Intervals in each push-off phase of this layout."""
+        return int(round(self.nodes * 3 / len(LAYOUTS[self.layout])))
 
     @property
     def phases(self) -> tuple[tuple[Contact, bool], ...]:
-        """(contact, link engaged) per phase."""
-        return LAYOUTS[self.layout]
+        """(contact, link engaged) per phase: the layout's push-off, then the flight if planned."""
+        return (*LAYOUTS[self.layout], *(((Contact.FLIGHT, False),) * FLIGHTS[self.flight]))
+
+    def phase_fractions(self, p: int) -> tuple[float, ...] | None:
+        """Interval fractions of phase ``p``: the ``mesh``'s, else uniform (None), graded by
+        ``flight_mesh_ratio`` in the rise to the apex."""
+        if self.mesh is not None:
+            return self.mesh[p]
+        if p != self.takeoff_phase + 1 or self.flight_mesh_ratio == 1.0:
+            return None
+        w = self.flight_mesh_ratio ** np.arange(self.flight_nodes)
+        return tuple(float(x) for x in w / w.sum())
+
+    @property
+    def takeoff_phase(self) -> int:
+        """Index of the phase that ends at take-off (the layout's last)."""
+        return len(LAYOUTS[self.layout]) - 1
 
 
 @dataclass(frozen=True)
@@ -327,8 +419,11 @@ class JumpOcp:
             start = FixedStart(np.concatenate([self.q_squat, np.zeros(3)]))
         out = []
         for p, (c, link_on) in enumerate(s.phases):
-            f = s.mesh[p] if s.mesh is not None else None
-            phase = Phase(c, len(f) if f else N, link_on, s.phase_duration_bounds_s, f)
+            f = s.phase_fractions(p)
+            n_default = {s.takeoff_phase + 1: s.flight_nodes, s.takeoff_phase + 2: s.descent_nodes}
+            n_default = n_default.get(p, N)
+            bounds = FLIGHT_DURATION_BOUNDS_S if c == Contact.FLIGHT else s.phase_duration_bounds_s
+            phase = Phase(c, len(f) if f else n_default, link_on, bounds, f)
             out.append((start if p == 0 else Continuity(), phase))
         return out
 
@@ -358,6 +453,8 @@ class JumpOcp:
         t_before_link = None
         obj_reg = 0
         prev = None
+        vz_takeoff = None
+        obj_flight = 0
         self.phases: list[PhaseVars] = []
         programme = self.programme(lines)
         for p, (transition, phase) in enumerate(programme):
@@ -372,9 +469,19 @@ class JumpOcp:
                 nlp.add_g(L0_var - length0, 0.0, 0.0)
             transition.add_rows(nlp, prev, ph)
             tr.add_dynamics(nlp, lib, ph, k, L0)
+            if c == Contact.FLIGHT:
+                self._flight_rows(nlp, ph, lines, vz_takeoff, p == s.takeoff_phase + 1)
+                obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+                # ∫ τ² dt of the linear torque, exactly (a recorded call: dt is a variable)
+                effort_fn = impact_functions(lib)[3]
+                dts = ph.dt if ph.phase.fractions is not None else ca.repmat(ph.dt, 1, N)
+                (e,) = nlp.call(effort_fn, N, ca.vertcat(U[:, :N], U[:, 1:]), dts)
+                obj_flight = obj_flight + ca.sum2(e)
+                prev = ph
+                continue
             # path rows at every collocation point (start, middle, end of each interval; the
             # transcription says where those are), the take-off node's contact rows apart
-            last = p == len(programme) - 1
+            last = p == s.takeoff_phase
             Xp, Up, (wr, L, Tn, com, vcom) = tr.path_points(nlp, lib, ph, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
             ground = contact_rows(fx, fz, mu)
@@ -393,20 +500,25 @@ class JumpOcp:
             add_point_box(nlp, leg, ph, Xp, Up, lines)
             obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
             if last:
-                (mom,) = nlp.call(lib.momentum(c), 1, X[:, N])
                 # take-off: no normal force, hence (friction cone) no tangential force
                 nlp.add_g(ca.vertcat(fz[-1], fx[-1]), 0.0, 0.0)
                 nlp.add_g(vcom[0, -1], 0.0, 0.0)
-                nlp.add_g(mom, -s.max_angular_momentum, s.max_angular_momentum)
-                # the joints must be able to stop in flight before their extension limits
-                (margin,) = nlp.call(lib.stop_margin(c), 1, X[:, N])
-                nlp.add_g(margin, 0.0, np.inf)
+                if s.max_angular_momentum is not None:
+                    (mom,) = nlp.call(lib.momentum(c), 1, X[:, N])
+                    nlp.add_g(mom, -s.max_angular_momentum, s.max_angular_momentum)
+                if s.flight == "none":
+                    # the joints must be able to stop in flight before their extension limits
+                    (margin,) = nlp.call(lib.stop_margin(c), 1, X[:, N])
+                    nlp.add_g(margin, 0.0, np.inf)
+                # the objective: the ballistic apex of the take-off state (exact: the COM is
+                # ballistic in flight whatever the joints do)
                 (apex,) = nlp.call(lib.apex(c), 1, X[:, N])
                 apex_direct = lib.apex(c)(X[:, N])
+                vz_takeoff = vcom[2, -1]
             prev = ph
         if s.activation_time_s is not None:
             nlp.add_g(t_before_link, s.activation_time_s, s.activation_time_s)
-        f = -apex + s.torque_rate_weight * obj_reg
+        f = -apex + s.torque_rate_weight * obj_reg + s.flight_effort_weight * obj_flight
         # exact derivatives assembled from each function's own (see jumpctl.ocp.structured)
         wv, self.nlp, self.derivatives = nlp.finalize(f)
         self.w = wv
@@ -431,6 +543,39 @@ class JumpOcp:
         else:
             self.solver = ca.nlpsol("jump", "ipopt", self.nlp, opts)
 
+    def _flight_rows(
+        self, nlp: NlpBuilder, ph: PhaseVars, lines, vz_takeoff, rise: bool
+    ) -> None:
+        """A flight phase: the rise to the apex or the descent to touchdown.
+
+        Joint and speed limits and the torque–speed line at every collocation point
+        (:func:`~jumpctl.ocp.rows.add_point_box`; the toe above ground is a state bound); the
+        heel above ground at the nodes and the midpoints. The rise lasts the COM's rise time
+        v_z/g of the take-off velocity (the COM is ballistic), so it ends at the apex; with
+        ``flight="apex"`` every joint with a motor is at rest there (the leg has braked within
+        the torques it has, and holding that posture keeps it inside its limits). The descent
+        ends at the toe's touchdown with the heel above ground and the trunk within
+        ``touchdown_trunk_pitch_range_rad``.
+        """
+        lib, tr, leg, s = self.lib, self.transcription, self.leg, self.s
+        N, X, n = ph.N, ph.X, ph.n
+        Xp, Up, _ = tr.path_points(nlp, lib, ph, 0.0, 0.0)
+        add_point_box(nlp, leg, ph, Xp, Up, lines)
+        heel_z = heel_z_of_state(lib)
+        (hz,) = nlp.call(heel_z, N + 1, X)
+        nlp.add_g(hz, 0.0, np.inf)
+        nlp.add_g(tr.midpoint_call(nlp, lib, ph, heel_z), 0.0, np.inf)
+        if rise:
+            nlp.add_g(ph.T * leg.gravity_mps2 - vz_takeoff, 0.0, 0.0)
+            if s.flight == "apex":
+                motors = np.flatnonzero(s.actuators.actuated_mask)
+                nlp.add_g(X[n + 3 + motors, N], 0.0, 0.0)
+        else:
+            nlp.add_g(X[1, N], 0.0, 0.0)  # the toe reaches the ground ...
+            nlp.add_g(X[2, N], 0.0, np.inf)  # ... with the heel above it
+            lo, hi = s.touchdown_trunk_pitch_range_rad
+            nlp.add_g(trunk_pitch(leg, Contact.FLIGHT, X[:n, N]), lo, hi)
+
     # ------------------------------------------------------------ guesses
     @cached_property
     def n_w(self) -> int:
@@ -445,6 +590,7 @@ class JumpOcp:
         tau: np.ndarray,
         phase_times: list[float],
         stiffness: float | None = None,
+        flight_start_s: float | None = None,
     ) -> np.ndarray:
         """Decision vector interpolated from a trajectory (e.g. a simulated jump).
 
@@ -453,8 +599,12 @@ class JumpOcp:
             q6: Air-coordinate configurations per sample.
             v6: Air-coordinate velocities per sample.
             tau: Torques (ankle, knee, hip) per sample [N·m].
-            phase_times: Duration of each phase [s] (sums to the take-off time).
+            phase_times: Duration of each phase [s] (the push-off's sum to the take-off time;
+                then the flight's, if planned; if left out, the rise and the descent each
+                last the trajectory's COM rise time v_z/g at ``flight_start_s``).
             stiffness: Initial stiffness if it is a decision variable.
+            flight_start_s: Where the trajectory's own flight starts [s] (its take-off); the
+                flight phase's guess is read from there. None: where the push-off phases end.
         """
         s = self.s
         x = np.zeros(self.n_w)
@@ -462,8 +612,20 @@ class JumpOcp:
             lo, hi = s.stiffness_bounds_N_per_m
             x[0] = np.clip(stiffness if stiffness is not None else math.sqrt(lo * hi), lo, hi)
         t_start = 0.0
+        phase_times = list(phase_times)
+        n_flight = len(self.phases) - len(phase_times)
+        if n_flight > 0 and len(phase_times) == s.takeoff_phase + 1:
+            t0 = sum(phase_times) if flight_start_s is None else flight_start_s
+            air, d = self.leg.models[Contact.FLIGHT], self.leg.datas[Contact.FLIGHT]
+            q0 = np.array([np.interp(t0, t, q6[:, i]) for i in range(6)])
+            v0 = np.array([np.interp(t0, t, v6[:, i]) for i in range(6)])
+            pin.centerOfMass(air, d, q0, v0)
+            rise = float(np.clip(d.vcom[0][2] / self.leg.gravity_mps2, 0.02, 1.0))
+            phase_times += [rise] * n_flight
         for ph, T in zip(self.phases, phase_times, strict=True):
             n, c, nb = ph.n, ph.contact, ph.nb
+            if ph.index == s.takeoff_phase + 1 and flight_start_s is not None:
+                t_start = flight_start_s
             tn = t_start + T * ph.phase.node_fractions
             qn = np.array([np.interp(tn, t, q6[:, 3 - nb + i]) for i in range(n)])
             vn = np.array([np.interp(tn, t, v6[:, 3 - nb + i]) for i in range(n)])

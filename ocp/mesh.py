@@ -128,7 +128,8 @@ def _split(sol: OcpSolution, flags: np.ndarray):
     """
     t, q6, v6, tau, acc, poi = [sol.t[0]], [sol.q6[0]], [sol.v6[0]], [sol.tau[0]], [], []
     fractions: list[list[float]] = [[] for _ in sol.durations_s]
-    old = sol.settings.mesh  # the intervals' fractions of their phase (a zero-length phase too)
+    # the intervals' fractions of their phase (a zero-length phase too)
+    old = [sol.settings.phase_fractions(p) for p in range(len(sol.durations_s))]
     first = {
         int(p): int(np.flatnonzero(sol.phase_of_interval == p)[0])
         for p in set(sol.phase_of_interval)
@@ -136,7 +137,7 @@ def _split(sol: OcpSolution, flags: np.ndarray):
     for i in range(sol.n_intervals):
         p = int(sol.phase_of_interval[i])
         n_p = int(np.sum(sol.phase_of_interval == p))
-        frac = old[p][i - first[p]] if old is not None else 1.0 / n_p
+        frac = old[p][i - first[p]] if old[p] is not None else 1.0 / n_p
         dt = sol.t[i + 1] - sol.t[i]
         parts = [(0.0, 1.0)] if not flags[i] else [(0.0, 0.5), (0.5, 1.0)]
         a = sol.acc[i] if sol.acc is not None else None

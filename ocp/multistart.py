@@ -149,6 +149,9 @@ def _solve_layout(
             total = sum(times)
             times[n_before - 1] = max(settings.activation_time_s - sum(times[: n_before - 1]), lo)
             times[-1] = max(total - sum(times[:-1]), lo)
+        flight_start = None
+        if settings.flight != "none":  # the source's own flight from its take-off
+            flight_start = tt
         x0 = ocp.guess_from_trajectory(
             arrays["t"],
             arrays["q"],
@@ -156,6 +159,7 @@ def _solve_layout(
             arrays["tau"],
             times,
             stiffness=k_guess or 10000.0,
+            flight_start_s=flight_start,
         )
         out.append(ocp.solve(x0))
     return out

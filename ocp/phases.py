@@ -257,9 +257,12 @@ class Continuity:
     """The state and the torque carry over from the previous phase's last node (no impact).
 
     Flat foot (3 joints) → toe pivot (foot pitch + 3 joints): the pitch and its rate start at
-    zero. The torque is continuous too: a motor's current cannot jump, and without an impact
-    nothing calls for a step (the plan's torque is then one continuous piecewise-linear
-    history, which is what the replay feeds forward).
+    zero. Toe pivot → flight (toe x, toe z, pitch + 3 joints; the take-off, where the normal
+    force has reached zero): the toe starts at the origin at rest. In every case the new base
+    coordinates the previous model held fixed start at zero, and so do their rates. The torque
+    is continuous too: a motor's current cannot jump, and without an impact nothing calls for
+    a step (the plan's torque is then one continuous piecewise-linear history, which is what
+    the replay feeds forward).
     """
 
     def add_rows(self, nlp: NlpBuilder, prev: PhaseVars, ph: PhaseVars) -> None:
@@ -269,7 +272,8 @@ class Continuity:
         if pn == ph.n:
             nlp.add_g(ph.X[:, 0] - pe, 0.0, 0.0)
         else:
-            nlp.add_g(ph.X[:, 0] - ca.vertcat(0, pe[:pn], 0, pe[pn:]), 0.0, 0.0)
+            pad = ca.DM.zeros(ph.n - pn)
+            nlp.add_g(ph.X[:, 0] - ca.vertcat(pad, pe[:pn], pad, pe[pn:]), 0.0, 0.0)
 
 
 @dataclass(frozen=True)

@@ -232,14 +232,16 @@ def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0) -> Simulati
     """Re-simulate the optimum with the Schur-complement controller tracking it.
 
     The optimal torques are fed forward and the Schur-complement PD of eqs. (25)–(26) corrects
-    the joints towards the re-integrated optimal trajectory; contact phases switch by physics.
+    the joints towards the re-integrated optimal trajectory (through the planned flight too,
+    when the plan has one); contact phases switch by physics.
     Returns the :class:`~jumpctl.sim.robot.SimulationResult` of the replay.
     """
     s = sol.settings
     t, qj, vj, aj, tau = dense_reference(leg, sol)
     tracker = TrajectoryTracker(
-        leg, s.actuators.actuated_mask, t, qj, vj, aj, tau_ff=tau, tau_ff_linear=True
-    )
+        leg, s.actuators.actuated_mask, t, qj, vj, aj, tau_ff=tau, tau_ff_linear=True,
+        track_in_flight=sol.has_flight,
+    )  # fmt: skip
     link = _link(sol)
     act = Activation(time_s=sol.activation_time_s, knee_angle_rad=None) if link else Activation()
     cfg = SimulationConfig(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from jumpctl.ocp.checks import TOLERANCES, plan_checks, replay_checks
 from jumpctl.ocp.solution import OcpSolution
 from jumpctl.ocp.transcription import TRANSCRIPTIONS
@@ -33,21 +34,52 @@ def _plan_section(leg: LegModel, sol: OcpSolution, dynamics_gap: float) -> dict:
     """The plan's own quantities: its take-off state, torques, exact work and dense checks."""
     g = leg.gravity_mps2
     air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
-    com, vcom, _, _ = com_state(air, d, sol.q6[-1], sol.v6[-1])
+    k = sol.takeoff_node
+    com, vcom, _, _ = com_state(air, d, sol.q6[k], sol.v6[k])
     com0 = float(com_state(air, d, sol.q6[0], sol.v6[0])[0][2])
     checks = plan_checks(leg, sol)
-    return {
+    out = {
         "apex_m": sol.apex_m,
         "jump_height_m": sol.apex_m - leg.standing_com_height_m,
         "flight_height_m": float(max(vcom[2], 0.0) ** 2 / (2 * g)),
         "com_rise_from_start_m": sol.apex_m - com0,
-        "takeoff_time_s": float(sol.t[-1]),
+        "takeoff_time_s": float(sol.t[k]),
         "takeoff_com_velocity_mps": [float(vcom[0]), float(vcom[2])],
         "max_abs_torque_Nm": {n: float(np.abs(sol.tau[:, i]).max()) for i, n in enumerate(_JOINTS)},
         "positive_work_J": checks.pop("positive_work_J"),
         "work_integration": "dense plan, the transcription's own interpolation, 32 per interval",
         "dynamics_gap": dynamics_gap,
         "checks": checks,
+    }
+    if sol.has_flight:
+        out["flight"] = _flight_section(leg, sol)
+    return out
+
+
+def _flight_section(leg: LegModel, sol: OcpSolution) -> dict:
+    """The planned flight to the apex: its end state, attitude and the joints' braking."""
+    air, d = leg.models[Contact.FLIGHT], leg.datas[Contact.FLIGHT]
+    k = sol.takeoff_node
+    com_end = com_state(air, d, sol.q6[-1], sol.v6[-1])[0]
+    pin.ccrba(air, d, sol.q6[k], sol.v6[k])
+    L_to = float(d.hg.angular[1])
+    pin.ccrba(air, d, sol.q6[-1], sol.v6[-1])
+    L_apex, inertia = float(d.hg.angular[1]), float(d.Ig.inertia[1, 1])
+    flight = slice(k, None)
+    return {
+        "duration_s": float(sol.t[-1] - sol.t[k]),
+        "apex_com_height_m": float(com_end[2]),
+        "apex_time_s": float(sol.t[-1]),
+        "apex_foot_pitch_deg": float(np.degrees(sol.q6[-1, 2])),
+        "apex_joint_angles_deg": dict(
+            zip(_JOINTS, np.degrees(sol.q6[-1, 3:]).tolist(), strict=True)
+        ),
+        "apex_pitch_rate_deg_per_s": float(np.degrees(L_apex / inertia)),
+        "angular_momentum_takeoff_kg_m2_per_s": L_to,
+        "angular_momentum_apex_kg_m2_per_s": L_apex,
+        "max_abs_torque_Nm": {
+            n: float(np.abs(sol.tau[flight, i]).max()) for i, n in enumerate(_JOINTS)
+        },
     }
 
 

@@ -40,7 +40,8 @@ class OcpSolution(SolverRecord):
     """Result of one jump solve (the fields of :class:`SolverRecord` first).
 
     Attributes:
-        apex_m: Ballistic COM apex after take-off [m] (objective, without the regularisation).
+        apex_m: Ballistic COM apex of the take-off state [m] (objective, without the
+            regularisation).
         stiffness_N_per_m: Link stiffness (None without link).
         activation_time_s: Start of the first link phase [s] (None without link).
         durations_s: Phase durations [s].
@@ -73,6 +74,19 @@ class OcpSolution(SolverRecord):
     def n_intervals(self) -> int:
         """Intervals of the plan (all phases)."""
         return len(self.phase_of_interval)
+
+    @property
+    def takeoff_node(self) -> int:
+        """Index of the take-off node: the last stance node (the plan's last without a flight)."""
+        from jumpctl.model.leg import Contact
+
+        stance = np.flatnonzero(np.asarray(self.contact_of_node) != int(Contact.FLIGHT))
+        return int(stance[-1])
+
+    @property
+    def has_flight(self) -> bool:
+        """The plan continues after take-off (a flight phase to the apex)."""
+        return self.takeoff_node < len(self.t) - 1
 
 
 @dataclass
