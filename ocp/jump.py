@@ -334,8 +334,11 @@ class JumpOcpSettings:
         return (*LAYOUTS[self.layout], *(((Contact.FLIGHT, False),) * FLIGHTS[self.flight]))
 
     def phase_fractions(self, p: int) -> tuple[float, ...] | None:
-        """Interval fractions of phase ``p``: the ``mesh``'s, else uniform (None), graded by
-        ``flight_mesh_ratio`` in the rise to the apex."""
+        """Interval fractions of phase ``p`` (None: uniform).
+
+        The ``mesh``'s if given; else uniform, and graded by ``flight_mesh_ratio`` in the rise
+        to the apex.
+        """
         if self.mesh is not None:
             return self.mesh[p]
         if p != self.takeoff_phase + 1 or self.flight_mesh_ratio == 1.0:
@@ -543,9 +546,7 @@ class JumpOcp:
         else:
             self.solver = ca.nlpsol("jump", "ipopt", self.nlp, opts)
 
-    def _flight_rows(
-        self, nlp: NlpBuilder, ph: PhaseVars, lines, vz_takeoff, rise: bool
-    ) -> None:
+    def _flight_rows(self, nlp: NlpBuilder, ph: PhaseVars, lines, vz_takeoff, rise: bool) -> None:
         """A flight phase: the rise to the apex or the descent to touchdown.
 
         Joint and speed limits and the torque–speed line at every collocation point

@@ -11,9 +11,10 @@ After a solve every interval's error is estimated twice, with code independent o
   pressure outside heel–toe (in body weights, the COP as the moment excess over the heel-toe
   span), and any joint past its limit [rad]; the largest of those.
 
-Intervals whose gap or violation exceeds the tolerance are split in two (when none does, the
-quarter of the intervals where the torque bends most, the change of its slope at their nodes:
-the control's resolution moves the apex too), the previous
+Intervals whose gap or violation exceeds the tolerance are split in two (when they are fewer
+than a quarter of the intervals, :data:`MIN_SPLIT_FRACTION`, also those where the torque bends
+most, the change of its slope at their nodes, up to that quarter: the control's resolution
+moves the apex too, and a round that hardly changes the mesh proves nothing), the previous
 solution is interpolated onto the new mesh (the Hermite–Simpson interpolant: the new node is
 the cubic midpoint state, its torque the mean of the two ends — the same linear torque —, the
 accelerations follow the quadratic through the interval's three) and the problem is solved
@@ -78,6 +79,11 @@ KEEP_BASIN_IPOPT: dict = {
     "warm_start_bound_push": 1e-8,
     "warm_start_mult_bound_push": 1e-8,
 }
+#: Every round splits at least this fraction of the intervals: those over the tolerance, then
+#: those where the torque bends most. A round that split 3 of 69 intervals moved the apex by
+#: 0.066 % and stopped the refinement, and the next round (90 intervals) moved it by +0.22 %:
+#: "the apex changes by < 0.1 %" means something only if the mesh really changed.
+MIN_SPLIT_FRACTION = 0.25
 #: RK4 steps per interval of the re-integration that measures the state gap.
 GAP_SUBSTEPS = 40
 
@@ -247,9 +253,9 @@ def refine_jump(
     for _ in range(max_refinements):
         t0 = time.perf_counter()
         flags = (gaps > mesh_tol) | (viol > mesh_tol)
-        if not flags.any():  # the dynamics are resolved: refine the torque steps instead
+        if flags.mean() < MIN_SPLIT_FRACTION:  # also where the torque bends most
             jump = _torque_steps(sol)
-            flags = jump >= np.quantile(jump, 0.75)
+            flags |= jump >= np.quantile(jump, 1.0 - MIN_SPLIT_FRACTION)
         split = _split(sol, flags)
         ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=warm))
         new = ocp.solve(_warm_start(ocp, sol, split))

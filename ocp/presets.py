@@ -106,6 +106,7 @@ def jump_setup(
     friction_coefficient: float = 0.8,
     max_iter: int = 1000,
     torque_rate_weight: float | None = None,
+    constraints: dict | None = None,
 ) -> JumpSetup:
     """The optimal-jump problem of a model kind (``jumpctl solve``).
 
@@ -133,6 +134,9 @@ def jump_setup(
         max_iter: IPOPT iterations per start.
         torque_rate_weight: :attr:`~jumpctl.ocp.jump.JumpOcpSettings.torque_rate_weight` [m]
             (None: its default).
+        constraints: Further :class:`~jumpctl.ocp.jump.JumpOcpSettings` fields, the
+            modelling choices (``flight``, ``max_angular_momentum``,
+            ``trunk_pitch_range_rad``, ``cop_margin_m``, ...).
 
     Raises:
         ParameterError: a bad combination (e.g. a supply voltage for a human, fewer than 3
@@ -183,6 +187,7 @@ def jump_setup(
         friction_coefficient=friction_coefficient,
         max_iter=max_iter,
         **({} if torque_rate_weight is None else {"torque_rate_weight": torque_rate_weight}),
+        **(constraints or {}),
     )
     leg = LegModel(urdf_path, armature_kg_m2=acts.armature())
     return JumpSetup(settings, chosen, STIFFNESS_GUESSES_N_PER_M[kind], leg)

@@ -228,20 +228,20 @@ def landing_reference(leg: LegModel, sol: LandingSolution, dt: float = 1e-3):
     return dense_reference(leg, sol, dt)
 
 
-def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0) -> SimulationResult:
+def replay(
+    leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0, ff_lead_periods: float = 0.5
+) -> SimulationResult:
     """Re-simulate the optimum with the Schur-complement controller tracking it.
 
     The optimal torques are fed forward and the Schur-complement PD of eqs. (25)–(26) corrects
     the joints towards the re-integrated optimal trajectory (through the planned flight too,
-    when the plan has one); contact phases switch by physics.
+    when the plan has one); contact phases switch by physics. The controller holds each torque
+    over its period; the feedforward is read ``ff_lead_periods`` periods ahead, half a period
+    by default, so that each held torque is the plan's mean over its period.
     Returns the :class:`~jumpctl.sim.robot.SimulationResult` of the replay.
     """
     s = sol.settings
     t, qj, vj, aj, tau = dense_reference(leg, sol)
-    tracker = TrajectoryTracker(
-        leg, s.actuators.actuated_mask, t, qj, vj, aj, tau_ff=tau, tau_ff_linear=True,
-        track_in_flight=sol.has_flight,
-    )  # fmt: skip
     link = _link(sol)
     act = Activation(time_s=sol.activation_time_s, knee_angle_rad=None) if link else Activation()
     cfg = SimulationConfig(
@@ -253,6 +253,10 @@ def replay(leg: LegModel, sol: OcpSolution, max_time_s: float = 2.0) -> Simulati
         max_time_s=max_time_s,
         urdf_path=s.urdf_path,
     )
+    tracker = TrajectoryTracker(
+        leg, s.actuators.actuated_mask, t, qj, vj, aj, tau_ff=tau, tau_ff_linear=True,
+        track_in_flight=sol.has_flight, tau_ff_lead_s=ff_lead_periods / cfg.control_rate_Hz,
+    )  # fmt: skip
     return simulate_with_controller(cfg, leg, tracker, q_start=sol.q6[0, 3:])
 
 
@@ -298,20 +302,27 @@ class PhaseClock:
 
 
 def replay_landing(
-    leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0
+    leg: LegModel, sol: LandingSolution, max_time_s: float = 2.0, ff_lead_periods: float = 0.5
 ) -> SimulationResult:
     """Re-simulate the optimal landing with the Schur-complement controller tracking it.
 
     The optimal torques are fed forward, the PD of eqs. (25)–(26) corrects the joints towards
     the re-integrated plan (in flight too), the contacts and impacts happen by physics
     (:func:`jumpctl.sim.landing.simulate_landing`), the reference is re-timed at the real touchdown
-    and heel strike (:class:`PhaseClock`), and the last posture is held at the end.
+    and heel strike (:class:`PhaseClock`), and the last posture is held at the end. The
+    feedforward is read ``ff_lead_periods`` ahead, as in :func:`replay`.
     """
     t, q, v, a, tau = dense_reference(leg, sol)
     acts = sol.settings.actuators
+    cfg = LandingConfig(
+        actuators=acts,
+        friction_coefficient=sol.settings.friction_coefficient,
+        max_time_s=max_time_s,
+    )
     tracker = TrajectoryTracker(
         leg, acts.actuated_mask, t, q, v, a, tau_ff=tau, tau_ff_linear=True,
         track_in_flight=True, hold_final=True,
+        tau_ff_lead_s=ff_lead_periods / cfg.control_rate_Hz,
     )  # fmt: skip
     events = {
         Contact.FLIGHT: 0.0,
@@ -319,9 +330,4 @@ def replay_landing(
         Contact.FLAT_FOOT: float(sol.t[2][0]),
     }
     tracker = PhaseClock(tracker, events)
-    cfg = LandingConfig(
-        actuators=acts,
-        friction_coefficient=sol.settings.friction_coefficient,
-        max_time_s=max_time_s,
-    )
     return simulate_landing(leg, sol.q6[0][0], sol.v6[0][0], tracker, cfg)

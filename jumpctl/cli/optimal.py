@@ -115,6 +115,38 @@ def add_parsers(sub) -> None:
         "between two nodes (default 1e-5; a modelling choice, see the README)",
     )
     o.add_argument(
+        "--flight",
+        choices=("apex", "touchdown", "none"),
+        default="apex",
+        help="what of the flight the programme plans: the rise to the apex with the motor "
+        "joints at rest there (default), rise and descent to a toe-first touchdown, or none "
+        "(the plan ends at take-off with the old stop-before-limit rule)",
+    )
+    o.add_argument(
+        "--max-angular-momentum",
+        type=finite,
+        metavar="KG_M2_PER_S",
+        default=None,
+        help="bound on |L_COM| at take-off (default 0.05; 0: no bound). Without it the "
+        "optimum rotates so fast that no landing is found (README)",
+    )
+    o.add_argument(
+        "--trunk-range",
+        nargs=2,
+        type=finite,
+        metavar=("MIN_DEG", "MAX_DEG"),
+        default=None,
+        help="trunk pitch range in the push-off [deg] (default -10 45: no jack-knife swing)",
+    )
+    o.add_argument(
+        "--cop-margin",
+        type=finite,
+        metavar="M",
+        default=None,
+        help="centre of pressure this far inside heel and toe while flat-footed [m] "
+        "(default 0.01; 0: none)",
+    )
+    o.add_argument(
         "--compile",
         action="store_true",
         help="compile the NLPs to C (first run of a problem: minutes; later runs load the "
@@ -231,6 +263,9 @@ FIELDS = {
     "damping_N_s_per_m": "--damping",
     "activation_time_s": "--activation-time",
     "torque_rate_weight": "--torque-rate-weight",
+    "max_angular_momentum": "--max-angular-momentum",
+    "trunk_pitch_range_rad": "--trunk-range",
+    "cop_margin_m": "--cop-margin",
 }
 
 
@@ -284,6 +319,7 @@ def _solve(a: argparse.Namespace) -> int:
         friction_coefficient=a.friction,
         max_iter=a.max_iter,
         torque_rate_weight=a.torque_rate_weight,
+        constraints=_constraint_options(a),
     )
     base, layouts, leg = setup.settings, setup.layouts, setup.leg
     failed, mesh = None, None
@@ -407,6 +443,23 @@ def _land(a: argparse.Namespace) -> int:
         + f"; {sol.status} in {sol.iterations} iterations -> {a.final_out}"
     )
     return 0
+
+
+def _constraint_options(a: argparse.Namespace) -> dict:
+    """The push-off's and flight's modelling choices the user set (JumpOcpSettings fields)."""
+    out: dict = {"flight": a.flight}
+    if a.max_angular_momentum is not None:
+        if a.max_angular_momentum < 0:
+            raise ParameterError("--max-angular-momentum", a.max_angular_momentum, "must be >= 0")
+        out["max_angular_momentum"] = a.max_angular_momentum or None
+    if a.trunk_range is not None:
+        lo, hi = a.trunk_range
+        if not lo < hi:
+            raise ParameterError("--trunk-range", a.trunk_range, "needs MIN_DEG < MAX_DEG")
+        out["trunk_pitch_range_rad"] = (math.radians(lo), math.radians(hi))
+    if a.cop_margin is not None:
+        out["cop_margin_m"] = a.cop_margin
+    return out
 
 
 def run(a: argparse.Namespace) -> int:

@@ -44,6 +44,11 @@ class TrajectoryTracker:
             of holding the posture.
         hold_final: After the reference ends in stance, hold its last posture (computed torque
             with K_p, K_d) instead of only damping the joints.
+        tau_ff_lead_s: Read the feedforward this long after the controller's time [s]. A
+            controller whose torque is held over a period T gives the plan's mean torque over
+            that period when it reads a linear torque at T/2 ahead; read at the period's start
+            it lags the plan by T/2 (a replay riding the friction cone's edge then exceeded μ
+            by 1.5 %).
     """
 
     def __init__(
@@ -63,6 +68,7 @@ class TrajectoryTracker:
         track_in_flight: bool = False,
         hold_final: bool = False,
         tau_ff_linear: bool = False,
+        tau_ff_lead_s: float = 0.0,
     ) -> None:
         self.leg = leg
         self.mask = np.asarray(actuated_mask, bool)
@@ -81,6 +87,7 @@ class TrajectoryTracker:
         self.track_in_flight = bool(track_in_flight)
         self.hold_final = bool(hold_final)
         self.tau_ff_linear = bool(tau_ff_linear)
+        self.tau_ff_lead_s = float(tau_ff_lead_s)
         self.mode = Mode.PUSH
         self.hold: np.ndarray | None = None
 
@@ -119,12 +126,11 @@ class TrajectoryTracker:
             qr, vr, ar = self._ref(time_s)
             fb = self.kp * (qr - qj) + self.kd * (vr - vj)
             if self.tau_ff is not None:
-                i = int(
-                    np.clip(np.searchsorted(self.t, time_s, side="right") - 1, 0, self.t.size - 1)
-                )
+                tf = time_s + self.tau_ff_lead_s
+                i = int(np.clip(np.searchsorted(self.t, tf, side="right") - 1, 0, self.t.size - 1))
                 ff = self.tau_ff[i]
                 if self.tau_ff_linear and i < self.t.size - 1:
-                    s = (time_s - self.t[i]) / (self.t[i + 1] - self.t[i])
+                    s = (tf - self.t[i]) / (self.t[i + 1] - self.t[i])
                     ff = ff + min(max(s, 0.0), 1.0) * (self.tau_ff[i + 1] - ff)
                 tau = np.zeros(3)
                 tau[self.mask] = ff[self.mask] + H_new @ fb[self.mask]

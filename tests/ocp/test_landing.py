@@ -122,14 +122,13 @@ def test_optimal_landing_comes_to_rest_and_replays(landed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="not fixed: with the stance rows at every collocation point and the linear torque "
-    "the replay's first tick after the touchdown impact (1.1 ms before the plan's) has "
-    "|Fx|/Fz = 0.868 (mu 0.8); the next ticks 0.695, 0.581, 0.501, 0.441 (the plan keeps mu "
-    "at every collocation point; with the held torque the first tick was 0.812)",
-)
 def test_optimal_landing_replay_keeps_the_friction_cone(landed):
+    """The replay stays inside the cone, also on its first tick after the touchdown impact.
+
+    With the feedforward read at the start of each 1 ms hold the first tick had |Fx|/Fz = 0.868
+    (μ 0.8; the held torque lagged the plan's linear torque by half a period); read half a
+    period ahead (the hold's mean torque) it is 0.746, then 0.606, 0.510.
+    """
     _, _, summary, _, _ = landed
     assert not summary["landing"]["replay"]["friction_cone_violated"]
 
