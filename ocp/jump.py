@@ -1,4 +1,4 @@
-"""The optimal squat jump: a programme of three phases (CasADi + IPOPT).
+"""The optimal squat jump: a programme of three push-off phases and the flight (CasADi + IPOPT).
 
 Transcription (``transcription`` setting), both with continuous, piecewise-linear motor
 torques (a torque at every node, linear in time between nodes, continuous across the phase
@@ -17,20 +17,26 @@ boundaries) and the state at every node:
   per interval, the simulator's own integrator (kept as an independent second transcription;
   tests check that both reach the same optimum).
 
-Phases (each with its own free duration and N intervals; state continuity at the boundaries):
+Phases (each with its own free duration and N intervals; state and torque continuity at the
+boundaries):
 
 * ``no_link``: flat foot → toe pivot → toe pivot → take-off (three phases like the others);
 * ``flat``: flat foot (link disabled) → flat foot, link engaged at the free activation instant →
   toe pivot with the link → take-off;
-* ``toe``: flat foot → toe pivot (link disabled) → toe pivot, link engaged → take-off.
+* ``toe``: flat foot → toe pivot (link disabled) → toe pivot, link engaged → take-off;
+* then the **flight** (``flight`` setting, default ``"apex"``): the air model with the link
+  released, from the take-off state (toe at rest at the origin) to the COM's apex, v_z/g later,
+  where the motor joints are at rest; or on to a toe-first touchdown (``"touchdown"``); or
+  none (``"none"``, the plan ends at take-off with a stop-before-limit rule instead).
 
 Constraints: the actuator model (torque–speed line from the supply voltage and the current
 limit, both linear in torque and speed, checked at both ends of every interval; the rotor
 inertia is in the dynamics as armature), joint and speed limits, normal force ≥ 0, friction cone
 |Fx| ≤ μ Fz, centre of pressure between heel and toe while flat-footed, heel above ground on the
-toe, zero normal force at take-off, joints able to stop in flight before their extension limits
-at full motor torque, no horizontal COM velocity at take-off, bounded angular
-momentum about the COM at take-off, and the squat start at rest.
+toe, zero normal force at take-off, no horizontal COM velocity at take-off, bounded angular
+momentum about the COM at take-off (optional; the default bound is kept because without it no
+landing is found, see ``max_angular_momentum``), the squat start at rest; in flight the joint
+and speed limits, the torque–speed line and the heel above ground at every collocation point.
 
 The link: rest length L0 = |BC| at the start of its first phase (the activation instant); the
 tension T = k (L − L0) + b L̇ is used without the wire's max(·, 0): instead the engaged phases are
@@ -38,8 +44,9 @@ constrained to the taut branch (L ≥ L0, T ≥ 0) at every node and in the midd
 interval. That keeps the NLP smooth; a motion that would
 need a slack wire is excluded (the replay simulates the wire exactly, slack included).
 
-Objective: maximise the ballistic COM apex after take-off, z + v_z²/(2g), with a small penalty on
-torque changes between nodes.
+Objective: maximise the ballistic COM apex of the take-off state, z + v_z²/(2g) (exact: the COM
+is ballistic in flight), with a small penalty on torque changes between nodes and on the
+flight's torque effort (``flight_effort_weight``).
 """
 
 from __future__ import annotations
@@ -126,6 +133,10 @@ class JumpOcpSettings:
         activation_time_s: Fixed activation instant [s]; None: free.
         actuators: Motors and gears.
         friction_coefficient: μ.
+        friction_margin: The plan keeps |Fx| ≤ (1 − margin) μ Fz, so that the replay's feedback
+            has room: planned on the cone's edge at about one body weight of normal load (the
+            toe phase of the default optimum), the replay's ratio reached 0.8126 for μ = 0.8
+            (+1.6 %) over 3 ticks. The checks of the plan and of the replay use μ itself.
         cop_margin_m: The centre of pressure stays this far inside heel and toe while
             flat-footed [m] (a plan on the toe's edge lifts the heel in the replay).
         squat: Start posture (at rest, flat foot).
@@ -226,6 +237,7 @@ class JumpOcpSettings:
     activation_time_s: float | None = None
     actuators: ActuatorSet = field(default_factory=ActuatorSet)
     friction_coefficient: float = 0.8
+    friction_margin: float = 0.03
     cop_margin_m: float = 0.01
     squat: SquatSpec = field(default_factory=SquatSpec)
     phase_duration_bounds_s: tuple[float, float] = (0.01, 0.4)
@@ -298,6 +310,8 @@ class JumpOcpSettings:
             )
         if not (math.isfinite(self.friction_coefficient) and self.friction_coefficient > 0):
             raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
+        if not (math.isfinite(self.friction_margin) and 0 <= self.friction_margin < 0.5):
+            raise ParameterError("friction_margin", self.friction_margin, "must be in [0, 0.5)")
         if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
         for name in ("flight_effort_weight",):
@@ -450,7 +464,7 @@ class JumpOcp:
             self.L0_index = nlp.add_w(L0_var, 0.0, np.inf)
         lines = actuator_lines(s.actuators)
         span = -float(leg.heel_in_foot[0])
-        mu = s.friction_coefficient
+        mu = s.friction_coefficient * (1.0 - s.friction_margin)
         L0 = ca.MX(0.0)
         durations = []
         t_before_link = None

@@ -19,9 +19,16 @@ solution is interpolated onto the new mesh (the Hermite–Simpson interpolant: t
 the cubic midpoint state, its torque the mean of the two ends — the same linear torque —, the
 accelerations follow the quadratic through the interval's three) and the problem is solved
 again from there. The refinement stops when
-the apex changes by less than :data:`APEX_RTOL` between two rounds **and** every dense-sample
-violation is below the tolerance, or after ``max_refinements`` rounds (then it is reported as
-not converged). A round whose apex falls by more than :data:`APEX_RTOL` below a round whose
+the apex changes by less than :data:`APEX_RTOL` between two rounds **and** the dense plan passes
+the path checks of the summary (:func:`jumpctl.ocp.checks.plan_checks`, within
+:data:`jumpctl.ocp.checks.TOLERANCES`: μ + 1 %, 1 mm of COP, 0.1° at a joint limit), or after
+``max_refinements`` rounds (then it is reported as not converged). The interval tolerance
+``mesh_tol`` decides which intervals are split; a joint braked onto its limit dips past it
+between collocation points by an amount that shrinks only slowly with the interval (0.0103,
+0.0021, 0.0006, 0.0004, 0.0003 rad over the default solve's rounds), so ``mesh_tol`` (2e-4 rad)
+alone did not let a round whose apex moved by < 10⁻⁵ count as converged.
+
+A round whose apex falls by more than :data:`APEX_RTOL` below a round whose
 errors were all within the tolerance, or by more than :data:`BASIN_DROP` below any round,
 found another, lower local optimum (a finer mesh holds
 every torque history of the coarser one): it is recorded
@@ -37,7 +44,7 @@ from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
-from jumpctl.ocp.checks import dense_plan, quadratic
+from jumpctl.ocp.checks import dense_plan, plan_checks, quadratic
 from jumpctl.ocp.jump import JumpOcp
 from jumpctl.ocp.replay import intervals
 from jumpctl.ocp.solution import OcpSolution
@@ -291,7 +298,7 @@ def refine_jump(
                 f"mesh round {len(rounds) - 1}: {sol.n_intervals} intervals, apex "
                 f"{sol.apex_m:.4f} m ({100 * change:+.2f} %)"
             )
-        if change < APEX_RTOL and viol.max() <= mesh_tol:
+        if change < APEX_RTOL and not plan_checks(leg, sol)["violated"]:
             converged = True
             break
     record = {

@@ -203,11 +203,12 @@ def test_toe_layout_with_a_fixed_link_satisfies_its_constraints(leg):
         )
 
     L0 = length(first)
-    for i in range(first, len(sol.t)):
+    for i in range(first, sol.takeoff_node + 1):  # released at take-off
         assert length(i) >= L0 - 1e-9
     # the take-off: no normal force, no horizontal COM velocity (Pinocchio's COM)
     air, da = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
-    pin.centerOfMass(air, da, sol.q6[-1], sol.v6[-1])
+    k = sol.takeoff_node
+    pin.centerOfMass(air, da, sol.q6[k], sol.v6[k])
     assert abs(da.vcom[0][0]) < 1e-6
 
 
@@ -334,3 +335,62 @@ def test_plan_positive_work_is_the_reintegrated_work(leg, small_solution):
     got = np.array([plan[j] for j in ("ankle", "knee", "hip")])
     assert got == pytest.approx(ref, rel=5e-3, abs=1e-3)
     assert summary["replay"]["com_rise_from_start_m"] == summary["com_rise_from_start_m"]
+
+
+def test_planned_flight_ends_at_the_apex_with_the_motors_at_rest(leg, small_solution):
+    """The flight phase against Pinocchio: ballistic COM, conserved angular momentum, limits.
+
+    The rise lasts v_z/g of the take-off velocity, so its last node is the apex: Pinocchio's
+    COM there is at the objective's ballistic apex of the take-off state and has no vertical
+    speed (to the collocation's accuracy on this unrefined 20-interval flight). In flight the
+    angular momentum about the COM (Pinocchio's centroidal momentum) is conserved at every
+    node. The motor joints are at rest at the apex, inside their limits on the whole dense
+    flight, and the heel stays above ground.
+    """
+    from jumpctl.ocp.checks import dense_plan
+
+    _, sol, _ = small_solution
+    assert sol.has_flight and sol.settings.flight == "apex"
+    k = sol.takeoff_node
+    assert np.all(sol.contact_of_node[k + 1 :] == int(Contact.FLIGHT))
+    air, d = leg.models[Contact.FLIGHT], leg.models[Contact.FLIGHT].createData()
+    pin.centerOfMass(air, d, sol.q6[k], sol.v6[k])
+    vz = float(d.vcom[0][2])
+    assert sol.t[-1] - sol.t[k] == pytest.approx(vz / leg.gravity_mps2, rel=1e-9)
+    pin.centerOfMass(air, d, sol.q6[-1], sol.v6[-1])
+    # measured 0.46 mm above the ballistic apex: the collocation error of the flight's last,
+    # 45 ms intervals (state gaps ~2e-3 there); mesh refinement reduces it
+    assert d.com[0][2] == pytest.approx(sol.apex_m, abs=1e-3)
+    assert abs(d.vcom[0][2]) < 1e-2
+    np.testing.assert_allclose(sol.v6[-1, 3:], 0.0, atol=1e-9)
+    momenta = []
+    for i in range(k, len(sol.t)):
+        pin.ccrba(air, d, sol.q6[i], sol.v6[i])
+        momenta.append(float(d.hg.angular[1]))
+    # measured spread 5.4e-5 kg·m²/s of −0.050 (collocation error, as above)
+    assert np.ptp(momenta) < 2e-4
+    dp = dense_plan(leg, sol)
+    fl = dp.contact == int(Contact.FLIGHT)
+    joints = dp.q6[fl, 3:]
+    # the knee, braked from -48 rad/s onto its straight limit, dips 0.15 deg past it between
+    # collocation points of this unrefined plan (the rows hold at the collocation points; the
+    # mesh refinement splits such intervals, tolerance 2e-4 rad)
+    tol = np.radians(0.25)
+    assert np.all(joints >= leg.lower_limits_rad - tol)
+    assert np.all(joints <= leg.upper_limits_rad + tol)
+    heel = leg.models[Contact.FLIGHT].getFrameId("heel")
+    for q in dp.q6[fl][::8]:
+        pin.framesForwardKinematics(air, d, q)
+        assert d.oMf[heel].translation[2] >= -1e-4
+
+
+def test_flight_none_keeps_the_plan_ending_at_take_off(leg):
+    """``flight="none"``: three phases, the last node is the take-off (the old programme)."""
+    s = JumpOcpSettings(layout="no_link", nodes=3, flight="none")
+    assert s.phases == s.phases[: s.takeoff_phase + 1]
+    apex = JumpOcpSettings(layout="flat", nodes=3)
+    assert [c for c, _ in apex.phases][-1] == Contact.FLIGHT and len(apex.phases) == 4
+    assert len(JumpOcpSettings(nodes=3, flight="touchdown").phases) == 5
+    fr = apex.phase_fractions(3)
+    assert len(fr) == apex.flight_nodes and abs(sum(fr) - 1) < 1e-12
+    assert fr[1] / fr[0] == pytest.approx(apex.flight_mesh_ratio)
