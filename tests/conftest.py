@@ -53,3 +53,13 @@ def human_result_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("human")
     assert main(["simulate-human", "--k-at", "8e5", "--out", str(d)]) == 0
     return d
+
+
+@pytest.fixture(scope="session")
+def default_solve_dir(tmp_path_factory):
+    """``jumpctl solve`` with its defaults, run once for the session (read-only)."""
+    from jumpctl.cli.app import main
+
+    d = tmp_path_factory.mktemp("solve") / "solve"
+    assert main(["solve", "--out", str(d)]) == 0
+    return d

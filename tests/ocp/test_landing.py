@@ -225,3 +225,24 @@ def test_cli_lands_a_human_optimum_with_its_own_torque_generators(tmp_path, caps
     caps = [a.stall_torque_Nm for a in ref.joints.values()]
     with np.load(out / "landing_solution.npz", allow_pickle=False) as z:
         assert np.all(np.abs(z["tau"]) <= np.array(caps) * (1 + 1e-9))
+
+
+@pytest.mark.slow
+def test_landing_from_the_default_optimum_succeeds(default_solve_dir, tmp_path):
+    """``jumpctl land --from`` the default ``solve``: an optimal landing, replayed to rest.
+
+    This is the reason the take-off angular-momentum bound (0.05 kg·m²/s) is kept: without it
+    the optimum took off with −0.35 kg·m²/s and IPOPT found the landing infeasible, with the
+    descent planned to a toe-first touchdown too (``--flight touchdown``).
+    """
+    from jumpctl.cli.app import main
+    from jumpctl.io.results import load_result
+
+    out = tmp_path / "land"
+    assert main(["land", "--from", str(default_solve_dir), "--out", str(out)]) == 0
+    summary, arrays = load_result(out)
+    L = summary["landing"]
+    assert L["solver"]["optimal"]
+    assert L["replay"]["rest_time_s"] is not None
+    assert not L["replay"]["friction_cone_violated"]
+    assert arrays["phase"][-1] == int(Contact.FLAT_FOOT)

@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
-from jumpctl.cli.app import main
 from jumpctl.io.results import load_result
 from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.leg import Contact, LegModel
 
 
 @pytest.mark.slow
-def test_default_solve_replays_inside_the_friction_cone_the_foot_and_the_joint_limits(tmp_path):
+def test_default_solve_replays_inside_the_friction_cone_the_foot_and_the_joint_limits(
+    default_solve_dir,
+):
     """Friction ratio, COP, Fz ≥ 0 and joint limits per tick of the replay's stance.
 
     Before the path rows were imposed at every collocation point the replay reached
@@ -20,9 +21,7 @@ def test_default_solve_replays_inside_the_friction_cone_the_foot_and_the_joint_l
     torques by tenths of a N·m, so the ratio may exceed μ by 1 % and a joint at its limit may
     pass it by 0.1°; ticks under 5 % of body weight (heel-off, take-off: 0/0) carry no ratio.
     """
-    out = tmp_path / "solve"
-    assert main(["solve", "--out", str(out)]) == 0
-    summary, a = load_result(out)
+    summary, a = load_result(default_solve_dir)
     leg = LegModel(armature_kg_m2=ActuatorSet().armature())
     mu = summary["friction_coefficient"]
     stance = a["phase"] <= int(Contact.TOE_PIVOT)

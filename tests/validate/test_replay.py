@@ -120,15 +120,13 @@ def test_a_zero_start_offset_is_the_recorded_start(tmp_path):
 
 
 @pytest.mark.slow
-def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(tmp_path):
+def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(default_solve_dir):
     """The default optimum survives the second engine with feedback; open-loop, it agrees within
     3 % unless its own conditioning (a 0.1 mrad start error in MuJoCo) says that an open-loop
     replay cannot agree, which is then what explains the difference."""
-    from jumpctl.cli import main
     from jumpctl.validate.report import validate
 
-    assert main(["solve", "--out", str(tmp_path), "--workers", "1"]) == 0
-    v = validate(load_recording(tmp_path)).record
+    v = validate(load_recording(default_solve_dir)).record
     tracked, opened = v["modes"]["tracked"], v["modes"]["open"]
     assert abs(tracked["difference"]["jump_height_relative"]) < 0.03  # measured -0.96 %
     assert tracked["mujoco"]["toe_slip_m"] < 1e-3  # measured 0.87 mm
@@ -150,12 +148,10 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(tmp_pa
     "ill-conditioned open-loop: 0.1 mrad of start error grows 226x by take-off (the chapter's "
     "controller jump: 4.9x); tracked it is -0.74 % with 0.76 mm slip",
 )
-def test_default_optimum_open_loop_jumps_like_the_project_replay(tmp_path):
-    from jumpctl.cli import main
+def test_default_optimum_open_loop_jumps_like_the_project_replay(default_solve_dir):
     from jumpctl.model.leg import LegModel
 
-    assert main(["solve", "--out", str(tmp_path), "--workers", "1"]) == 0
-    rec = load_recording(tmp_path)
+    rec = load_recording(default_solve_dir)
     leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
     project = project_metrics(rec.arrays, leg)
     run = replay(rec, "open")
