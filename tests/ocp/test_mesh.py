@@ -1,7 +1,8 @@
 """jumpctl.ocp.mesh: refinement of a solved jump until its apex stops moving."""
 
 import pytest
-from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, interval_errors, refine_jump
+from jumpctl.ocp.checks import plan_checks
+from jumpctl.ocp.mesh import APEX_RTOL, MESH_TOL, refine_jump
 
 from jumpctl.cli.app import main
 
@@ -16,27 +17,23 @@ def test_bad_mesh_flags_exit_2_naming_the_flag(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured on the final code (compiled simulator warm start): the refinement "
-    "converges 45 -> 57 -> 69 -> 72 intervals (apex 0.99479 -> 0.99638 -> 0.99951 -> 1.00017 "
-    "m; the last round added 3 intervals and moved it 0.066 %), with the flat-foot phase on "
-    "its 0.4 s bound; one more round (90 intervals) reaches 1.00236 m, +0.22 % (with IPOPT's "
-    "default barrier it fell to 0.99791 m and was rejected as another basin). The 'apex "
-    "changes < 0.1 %' stop is weak when a round adds few intervals",
-)
 def test_one_more_refinement_round_moves_the_apex_less_than_a_tenth_of_a_percent(
     leg, small_solution_for_mesh
 ):
     """Refine to convergence, then refine once more: the apex moves by < 0.1 %.
 
     With the torque held over each interval the extra round moved it by +0.17 % (first-order
-    convergence); with the piecewise-linear torque, measured +0.069 % (0.99848 -> 0.99917 m).
+    convergence). With the linear torque and rounds that split as few as 3 intervals the
+    refinement "converged" at 72 intervals and one more round moved it +0.22 %. With the
+    flight planned and every round splitting at least a quarter of the intervals: 65 -> 91 ->
+    115 -> 146 intervals, apex 1.01083 -> 1.01438 -> 1.01674 -> 1.01773 m (last round
+    +0.058 %), and the extra round stays within 0.1 %.
     """
     sol, record = refine_jump(leg, small_solution_for_mesh, mesh_tol=MESH_TOL, max_refinements=6)
     assert record["converged"], record["rounds"]
-    _, viol = interval_errors(leg, sol)
-    assert viol.max() <= MESH_TOL
+    # converged: the dense plan passes the summary's path checks (joints within 0.1 deg of
+    # their limits, mu + 1 %, COP within 1 mm), the tolerances of check_tolerances
+    assert not plan_checks(leg, sol)["violated"]
     again, rec2 = refine_jump(leg, sol, mesh_tol=MESH_TOL, max_refinements=1)
     last = rec2["rounds"][-1]
     assert len(rec2["rounds"]) == 2 and not last.get("failed") and last.get("kept", True)
