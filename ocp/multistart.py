@@ -210,16 +210,17 @@ def solve_jump(
         for lay in layouts
         for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
     ]
+    # one task per (layout, time scale): the layouts' solve times differ by 10x, and a task
+    # per layout left one worker running the slowest layout's starts in a row
+    tasks = [(lay, (ts,)) for lay in layouts for ts in time_scales]
     own = executor is None
     if own:
         n = workers or os.cpu_count() or 1
-        executor = process_pool(min(n, len(layouts)))  # workers die with this process
+        executor = process_pool(min(n, len(tasks)))  # workers die with this process
     try:
         futures = [
-            executor.submit(
-                _solve_layout, base, lay, tuple(time_scales), tuple(stiffness_guesses), compiled
-            )
-            for lay in layouts
+            executor.submit(_solve_layout, base, lay, scales, tuple(stiffness_guesses), compiled)
+            for lay, scales in tasks
         ]
         if progress is not None:
             done, best = 0, -math.inf
@@ -228,7 +229,7 @@ def solve_jump(
                 ok = [x.apex_m for x in f.result() if x.success]
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
-                progress(f"{done}/{len(futures)} layouts solved; best jump so far {shown}")
+                progress(f"{done}/{len(futures)} start groups solved; best jump so far {shown}")
         sols = [sol for f in futures for sol in f.result()]
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:

@@ -95,8 +95,10 @@ MODELLING_CHOICES = {
     "free squat (knee 40..110 deg) instead of the fixed squat": {
         "free_squat_knee_range_rad": (math.radians(40.0), math.radians(110.0))
     },
-    "angular-momentum bound off": {"max_angular_momentum": 1e3},
+    "angular-momentum bound off": {"max_angular_momentum": None},
     "countermovement allowed": {"allow_countermovement": True},
+    "flight not planned (stop-before-limit rule)": {"flight": "none"},
+    "friction margin 0 (plan on the cone's edge)": {"friction_margin": 0.0},
 }
 
 
@@ -161,6 +163,13 @@ def main(argv: list[str] | None = None) -> int:
         help="only the cost of each modelling choice (default robot; no ankle motor, with "
         "and without the link)",
     )
+    ap.add_argument(
+        "--costs-set",
+        action="append",
+        default=None,
+        help="with --costs: only this set (repeatable): 'no ankle motor, no link', 'no ankle "
+        "motor, link', 'default robot, link layouts', 'default robot, no link'",
+    )
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.costs:
@@ -179,6 +188,8 @@ def main(argv: list[str] | None = None) -> int:
             ("default robot, link layouts", actuators(), ("flat", "toe"), no_ankle[:1]),
             ("default robot, no link", actuators(), ("no_link",), default),
         ):
+            if a.costs_set and key not in a.costs_set:
+                continue
             res[key] = modelling_costs(acts, layouts, choices)
             (a.out / "modelling_costs.json").write_text(json.dumps(res, indent=2, default=float))
         return 0

@@ -257,14 +257,25 @@ def open_loop_conditioning(
     Returns:
         ``perturbation_rad``, the ``cases`` (joint, offset, jump height, relative change),
         ``max_relative_change`` of the jump height, ``max_growth`` (largest joint-angle
-        difference to the unperturbed run up to its take-off, over the start error), and
+        difference to the unperturbed run up to the later of its take-off and the recording's,
+        over the start error), and
         ``ill_conditioned`` (``max_relative_change`` > :data:`ILL_CONDITIONED_RELATIVE` or
         ``max_growth`` > :data:`ILL_CONDITIONED_GROWTH`).
     """
     ref = reference_height_m(rec)
     h0 = mujoco_metrics(base.arrays, leg, settings.sphere_radius_m, ref)["jump_height_m"]
-    k_end = mujoco_takeoff(base.arrays["t"], base.arrays["grf"][:, 1])
-    k_end = base.arrays["t"].size if k_end is None else k_end + 1
+    t = base.arrays["t"]
+    k_end = mujoco_takeoff(t, base.arrays["grf"][:, 1])
+    k_end = t.size if k_end is None else k_end + 1
+    # over the whole push-off the recording has, also when the unperturbed MuJoCo run left the
+    # ground early (a replay that collapses off its toe "takes off" as it falls: measured to its
+    # own lift-off, 83 ms early, the default optimum's growth was 11; to the recorded take-off,
+    # 276)
+    phase = np.asarray(rec.arrays["phase"])
+    flying = np.flatnonzero(phase >= int(Contact.FLIGHT))
+    if flying.size:
+        t_rec = float(np.asarray(rec.arrays["t"])[flying[0]])
+        k_end = max(k_end, min(int(np.searchsorted(t, t_rec)) + 1, t.size))
     cases, growth = [], 0.0
     for j, name in enumerate(("ankle", "knee", "hip")):
         for sign in (1.0, -1.0):

@@ -86,7 +86,11 @@ def test_human_optimum_is_replayed_within_3_percent():
 
 @pytest.mark.slow
 def test_stiff_human_link_stays_taut_between_nodes():
-    """A stiff link must not go slack between nodes (mid-interval taut check)."""
+    """A stiff link must not go slack between nodes (mid-interval taut check).
+
+    The stiffness is fixed at 300 kN/m: left free, the optimum with the planned flight chose
+    52.5 kN/m, which no longer tests a stiff link.
+    """
     from jumpctl.model.human import HumanSubject, human_actuators
     from jumpctl.model.leg import LegModel
     from jumpctl.sim.human import human_leg
@@ -98,11 +102,9 @@ def test_stiff_human_link_stays_taut_between_nodes():
         nodes=10,
         actuators=human_actuators(subj),
         urdf_path=urdf,
-        stiffness_bounds_N_per_m=(5e4, 5e6),
+        stiffness_N_per_m=3e5,
         damping_N_s_per_m=300.0,
     )
-    sol, table = solve_jump(
-        base, ("toe",), time_scales=(1.0,), stiffness_guesses=(3e5,), executor=SerialExecutor()
-    )
-    assert sol.stiffness_N_per_m > 1e5  # a stiff link is engaged
+    sol, table = solve_jump(base, ("toe",), time_scales=(1.0,), executor=SerialExecutor())
+    assert sol.stiffness_N_per_m == 3e5  # a stiff link is engaged
     assert dynamics_gaps(LegModel(urdf), sol) < 0.05

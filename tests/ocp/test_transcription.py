@@ -118,7 +118,12 @@ def test_transcriptions_reach_the_same_optimum(leg):
     """Collocation on inverse dynamics and RK4 shooting on forward dynamics: one optimum.
 
     At the default 15 intervals per phase both discretisation errors are small (at 8 the two
-    differ by 0.5 %, the difference of their truncation errors).
+    differ by 0.5 %, the difference of their truncation errors). The push-off only
+    (``flight="none"``: 0.44376 / 0.44379 m): with the flight planned the two end in different
+    local optima from this guess, collocation with its flat-foot phase on the 0.4 s bound
+    (0.4565 m), shooting at 0.032 s (0.4500 m; also with 4 RK4 steps per interval), so they
+    cannot be compared there. The flight is checked against Pinocchio in
+    ``tests/ocp/test_jump.py``.
     """
     from jumpctl.sim.robot import SimulationConfig, simulate
 
@@ -127,7 +132,8 @@ def test_transcriptions_reach_the_same_optimum(leg):
     times = initial_guess_times("flat", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
     apex = []
     for tr in ("collocation", "shooting"):
-        ocp = JumpOcp(leg, JumpOcpSettings(layout="flat", nodes=15, transcription=tr))
+        settings = JumpOcpSettings(layout="flat", nodes=15, transcription=tr, flight="none")
+        ocp = JumpOcp(leg, settings)
         sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times, 1e4))
         assert sol.success, (tr, sol.status)
         assert dynamics_gaps(leg, sol) < 2e-2
