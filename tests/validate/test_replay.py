@@ -142,11 +142,12 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(defaul
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured on today's default optimum (path rows at every collocation point, linear "
-    "torque, refined mesh; 0.72 s of stance, 0.32 s of it on the toe): MuJoCo open-loop "
-    "-0.0666 m against the project's replay 0.5279 m (it collapses), toe slip 3.7 mm; it is "
-    "ill-conditioned open-loop: 0.1 mrad of start error grows 226x by take-off (the chapter's "
-    "controller jump: 4.9x); tracked it is -0.74 % with 0.76 mm slip",
+    reason="measured on today's default optimum (flight to the apex planned, linear torque, "
+    "converged mesh; 0.289 s of stance, 0.235 s of it on the toe): MuJoCo open-loop -0.0699 m "
+    "against the project's replay 0.5472 m (it departs from the recording by 1 deg at 0.141 s "
+    "and falls off its toe, -112.8 %), toe slip 0.76 mm; ill-conditioned open-loop: 0.1 mrad of "
+    "start error grows 276x by the recorded take-off (the chapter's controller jump: 4.9x); "
+    "tracked it is -1.76 % with 0.62 mm slip",
 )
 def test_default_optimum_open_loop_jumps_like_the_project_replay(default_solve_dir):
     from jumpctl.model.leg import LegModel
