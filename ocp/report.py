@@ -83,6 +83,22 @@ def _flight_section(leg: LegModel, sol: OcpSolution) -> dict:
     }
 
 
+def _modelling_choices(s) -> dict:
+    """The problem's constraints without a physical value, as set (README: what each costs)."""
+    lo, hi = s.trunk_pitch_range_rad
+    return {
+        "flight": s.flight,
+        "max_angular_momentum_kg_m2_per_s": s.max_angular_momentum,
+        "trunk_pitch_range_deg": [float(np.degrees(lo)), float(np.degrees(hi))],
+        "cop_margin_m": s.cop_margin_m,
+        "friction_margin": s.friction_margin,
+        "countermovement_allowed": s.allow_countermovement,
+        "phase_duration_bounds_s": list(s.phase_duration_bounds_s),
+        "torque_rate_weight_m": s.torque_rate_weight,
+        "flight_effort_weight": s.flight_effort_weight if s.flight != "none" else None,
+    }
+
+
 def solution_summary(
     leg: LegModel, sol: OcpSolution, replay, table: list[dict], dynamics_gap: float
 ) -> dict:
@@ -118,6 +134,7 @@ def solution_summary(
                 zip(_JOINTS, np.degrees(sol.q6[0, 3:]).tolist(), strict=True)
             ),
             "free_squat": sol.settings.free_squat_knee_range_rad is not None,
+            "modelling_choices": _modelling_choices(sol.settings),
             "mass_kg": leg.mass_kg,
             "gravity_mps2": leg.gravity_mps2,
             "solver": {

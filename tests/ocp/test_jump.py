@@ -394,3 +394,22 @@ def test_flight_none_keeps_the_plan_ending_at_take_off(leg):
     fr = apex.phase_fractions(3)
     assert len(fr) == apex.flight_nodes and abs(sum(fr) - 1) < 1e-12
     assert fr[1] / fr[0] == pytest.approx(apex.flight_mesh_ratio)
+
+
+def test_summary_states_the_modelling_choices_and_the_planned_flight(leg, small_solution):
+    """``summary.json`` says which non-physical constraints were on, and what the flight did."""
+    from jumpctl.ocp.report import solution_summary
+
+    _, sol, _ = small_solution
+    summary = solution_summary(leg, sol, replay(leg, sol), [], dynamics_gaps(leg, sol))
+    mc = summary["modelling_choices"]
+    assert mc["flight"] == "apex" and mc["max_angular_momentum_kg_m2_per_s"] == 0.05
+    assert mc["trunk_pitch_range_deg"] == pytest.approx([-10.0, 45.0])
+    fl = summary["plan"]["flight"]
+    k = sol.takeoff_node
+    assert fl["duration_s"] == pytest.approx(sol.t[-1] - sol.t[k])
+    assert summary["plan"]["takeoff_time_s"] == pytest.approx(sol.t[k])
+    # conserved in flight: the take-off's and the apex's angular momentum agree
+    assert fl["angular_momentum_apex_kg_m2_per_s"] == pytest.approx(
+        fl["angular_momentum_takeoff_kg_m2_per_s"], abs=2e-4
+    )
