@@ -27,7 +27,7 @@ def test_one_more_refinement_round_moves_the_apex_less_than_a_tenth_of_a_percent
     refinement "converged" at 72 intervals and one more round moved it +0.22 %. With the
     flight planned and every round splitting at least a quarter of the intervals: 65 -> 91 ->
     115 -> 146 intervals, apex 1.01083 -> 1.01438 -> 1.01674 -> 1.01773 m (last round
-    +0.058 %), and the extra round stays within 0.1 %.
+    +0.097 %), and the extra round stays within 0.1 %.
     """
     sol, record = refine_jump(leg, small_solution_for_mesh, mesh_tol=MESH_TOL, max_refinements=6)
     assert record["converged"], record["rounds"]
