@@ -314,10 +314,9 @@ class JumpOcpSettings:
             raise ParameterError("friction_margin", self.friction_margin, "must be in [0, 0.5)")
         if not (math.isfinite(self.cop_margin_m) and 0 <= self.cop_margin_m < 0.05):
             raise ParameterError("cop_margin_m", self.cop_margin_m, "must be in [0, 0.05) m")
-        for name in ("flight_effort_weight",):
-            val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
-                raise ParameterError(name, val, "must be a finite number >= 0")
+        fw = self.flight_effort_weight
+        if not (isinstance(fw, (int, float)) and math.isfinite(fw) and fw >= 0):
+            raise ParameterError("flight_effort_weight", fw, "must be a finite number >= 0")
         w = self.torque_rate_weight
         if not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
             raise ParameterError("torque_rate_weight", w, "must be a finite number >= 0 [m]")

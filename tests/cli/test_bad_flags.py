@@ -28,6 +28,10 @@ BAD = [  # (arguments, text the message must contain)
     (["solve", "--nodes", "0"], "--nodes"),
     (["solve", "--free-squat", "90", "40"], "--free-squat"),
     (["solve", "--no-ankle-motor", "--ankle-torque-limit", "3"], "--ankle-torque-limit"),
+    (["solve", "--cop-margin", "0.2"], "--cop-margin"),
+    (["solve", "--trunk-range", "30", "10"], "--trunk-range"),
+    (["solve", "--max-angular-momentum", "-1"], "--max-angular-momentum"),
+    (["solve", "--flight", "sideways"], "--flight"),
     (["land", "--impact-duration", "0"], "--impact-duration"),
     (["land", "--lead-time", "-1"], "--lead-time"),
 ]
