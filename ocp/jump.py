@@ -446,7 +446,8 @@ class JumpOcp:
     # ------------------------------------------------------------ the NLP
     def _build(self) -> None:
         s, leg, lib, tr = self.s, self.leg, self.lib, self.transcription
-        nlp = NlpBuilder()
+        # the recorded functions run compiled unless the NLP is expanded or generated whole
+        nlp = NlpBuilder(native=not (s.expand or self.compiled))
         self.k_var = None
         if s.layout != "no_link":
             if s.stiffness_N_per_m is None:
@@ -537,6 +538,8 @@ class JumpOcp:
         f = -apex + s.torque_rate_weight * obj_reg + s.flight_effort_weight * obj_flight
         # exact derivatives assembled from each function's own (see jumpctl.ocp.structured)
         wv, self.nlp, self.derivatives = nlp.finalize(f)
+        #: Whether the NLP's Jacobian and Hessian blocks run compiled (see StructuredNlp).
+        self.native_derivatives = nlp.rec.native_used
         self.w = wv
         self.lbw, self.ubw, self.lbg, self.ubg = nlp.bounds()
         self.apex_fn = ca.Function("apex", [wv], [apex_direct])

@@ -18,15 +18,17 @@ moves the apex too, and a round that hardly changes the mesh proves nothing), th
 solution is interpolated onto the new mesh (the Hermite–Simpson interpolant: the new node is
 the cubic midpoint state, its torque the mean of the two ends — the same linear torque —, the
 accelerations follow the quadratic through the interval's three) and the problem is solved
-again from there. The refinement stops when
-the apex changes by less than :data:`APEX_RTOL` between two rounds **and** the dense plan passes
-the path checks of the summary (:func:`jumpctl.ocp.checks.plan_checks`, within
-:data:`jumpctl.ocp.checks.TOLERANCES`: μ + 1 %, 1 mm of COP, 0.1° at a joint limit), or after
-``max_refinements`` rounds (then it is reported as not converged). The interval tolerance
-``mesh_tol`` decides which intervals are split; a joint braked onto its limit dips past it
-between collocation points by an amount that shrinks only slowly with the interval (0.0103,
-0.0021, 0.0006, 0.0004, 0.0003 rad over the default solve's rounds), so ``mesh_tol`` (2e-4 rad)
-alone did not let a round whose apex moved by < 10⁻⁵ count as converged.
+again from there, first with a small barrier (:data:`KEEP_BASIN_IPOPT`), then, if that fails
+or falls below the previous round, with IPOPT's own start (:data:`WARM_START_IPOPT`). The
+refinement stops when the apex changes by less than :data:`APEX_RTOL` between two rounds
+**and** the dense plan passes the path checks of the summary
+(:func:`jumpctl.ocp.checks.plan_checks`, within :data:`jumpctl.ocp.checks.TOLERANCES`: μ + 1 %,
+1 mm of COP, 0.1° at a joint limit), or after ``max_refinements`` rounds (then it is
+reported as not converged). The interval tolerance ``mesh_tol`` decides which intervals are
+split; a joint braked onto its limit dips past it between collocation points by an amount
+that shrinks only slowly with the interval (0.0103, 0.0021, 0.0006, 0.0004, 0.0003 rad over
+the default solve's rounds), so ``mesh_tol`` (2e-4 rad) alone did not let a round whose apex
+moved by < 10⁻⁵ count as converged.
 
 A round whose apex falls by more than :data:`APEX_RTOL` below a round whose
 errors were all within the tolerance, or by more than :data:`BASIN_DROP` below any round,
@@ -72,14 +74,17 @@ APEX_RTOL = 1e-3
 #: optimum whatever the previous round's errors (gaps of 10⁻⁴…10⁻² moved the apex by < 1 %;
 #: re-solves that left the basin dropped it by 6–16 %).
 BASIN_DROP = 0.01
-#: IPOPT options of the re-solves: none beyond the problem's own. A small initial barrier
-#: parameter and bound push (mu_init 1e-4, bound_push 1e-6) were tried to keep IPOPT near the
-#: warm start; with the piecewise-linear torque they sent one re-solve of the no-link jump to
-#: another local optimum 8 % lower in 351 iterations, where IPOPT's defaults took 44
-#: iterations and stayed (+0.07 %).
+#: IPOPT options of a re-solve's second try: none beyond the problem's own. A small initial
+#: barrier parameter and bound push (mu_init 1e-4, bound_push 1e-6, without IPOPT's warm-start
+#: point) once sent a re-solve of the no-link jump to another local optimum 8 % lower in 351
+#: iterations, where IPOPT's defaults took 44 iterations and stayed (+0.07 %).
 WARM_START_IPOPT: dict = {}
-#: IPOPT options of the second try of a round that fell into a lower optimum: start at the
-#: interpolated plan with a small barrier, so the solve stays in the previous round's basin.
+#: IPOPT options of a re-solve's first try: start at the interpolated plan with a small
+#: barrier, so the solve stays in the previous round's basin. On the default solve the rounds
+#: take 27, 47 and 77 iterations (2–8 s) this way; with IPOPT's own start the first round took
+#: 535 iterations (64 s) and fell 12 % into another basin. A round whose first try fails, or
+#: falls below the previous round (see :data:`BASIN_DROP`), is solved again with
+#: :data:`WARM_START_IPOPT` and the better of the two kept.
 KEEP_BASIN_IPOPT: dict = {
     "warm_start_init_point": "yes",
     "mu_init": 1e-5,
@@ -199,6 +204,12 @@ def _warm_start(ocp: JumpOcp, sol: OcpSolution, split) -> np.ndarray:
     return np.clip(x, ocp.lbw, ocp.ubw)
 
 
+def _resolve(leg: LegModel, sol: OcpSolution, split, ipopt: tuple) -> OcpSolution:
+    """Solve ``sol``'s problem on the split mesh from its interpolated plan."""
+    ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=ipopt))
+    return ocp.solve(_warm_start(ocp, sol, split))
+
+
 def _torque_steps(sol: OcpSolution) -> np.ndarray:
     """How much the torque bends at either end of every interval, in stall torques.
 
@@ -256,6 +267,7 @@ def refine_jump(
     gaps, viol = interval_errors(leg, sol)
     rounds = [_round(sol, gaps, viol, wall_s)]
     warm = tuple(dict(sol.settings.ipopt_options, **WARM_START_IPOPT).items())
+    keep = tuple(dict(sol.settings.ipopt_options, **KEEP_BASIN_IPOPT).items())
     change, converged = None, False
     for _ in range(max_refinements):
         t0 = time.perf_counter()
@@ -264,25 +276,23 @@ def refine_jump(
             jump = _torque_steps(sol)
             flags |= jump >= np.quantile(jump, 1.0 - MIN_SPLIT_FRACTION)
         split = _split(sol, flags)
-        ocp = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=warm))
-        new = ocp.solve(_warm_start(ocp, sol, split))
+        accurate = gaps.max() <= mesh_tol and viol.max() <= mesh_tol
+        # first from the interpolated plan with a small barrier (the finer mesh holds the
+        # previous plan to its accuracy, so the optimum is near); 27–77 iterations on the
+        # default solve, where IPOPT's default start took up to 535 and left the basin
+        new = _resolve(leg, sol, split, keep)
+        drop = (sol.apex_m - new.apex_m) / max(abs(sol.apex_m), 1e-9)
+        if not new.success or drop > BASIN_DROP or (accurate and drop > APEX_RTOL):
+            # once more with IPOPT's own start: a plan held too close to the previous round's
+            # may miss the nearby optimum of the finer mesh
+            retry = _resolve(leg, sol, split, warm)
+            if retry.success and (not new.success or retry.apex_m > new.apex_m):
+                new = retry
+                drop = (sol.apex_m - new.apex_m) / max(abs(sol.apex_m), 1e-9)
         if not new.success:
             rounds.append({**_round(new, gaps, viol, time.perf_counter() - t0), "failed": True})
             break
         change = abs(new.apex_m - sol.apex_m) / max(abs(sol.apex_m), 1e-9)
-        accurate = gaps.max() <= mesh_tol and viol.max() <= mesh_tol
-        drop = (sol.apex_m - new.apex_m) / max(abs(sol.apex_m), 1e-9)
-        if drop > BASIN_DROP or (accurate and drop > APEX_RTOL):
-            # once more from the interpolated plan with a small barrier: IPOPT's default
-            # barrier pushes the start into the interior, from where it may reach another
-            # basin; the finer mesh holds (to its accuracy) the previous round's plan
-            keep = tuple(dict(sol.settings.ipopt_options, **KEEP_BASIN_IPOPT).items())
-            ocp2 = JumpOcp(leg, replace(sol.settings, mesh=split[0], ipopt_options=keep))
-            retry = ocp2.solve(_warm_start(ocp2, sol, split))
-            if retry.success and retry.apex_m > new.apex_m:
-                new = retry
-                change = abs(new.apex_m - sol.apex_m) / max(abs(sol.apex_m), 1e-9)
-                drop = (sol.apex_m - new.apex_m) / max(abs(sol.apex_m), 1e-9)
         if drop > BASIN_DROP or (accurate and drop > APEX_RTOL):
             # a finer mesh holds every torque history of the coarser one, whose dynamics were
             # resolved, so a lower optimum is another local optimum: keep the previous round

@@ -126,14 +126,16 @@ def _starts(base: JumpOcpSettings, layout: str, scales, stiffness_guesses) -> li
     return [(s, k) for s in scales for k in stiffness_guesses]
 
 
-def _solve_layout(
+def _solve_starts(
     base: JumpOcpSettings,
     layout: str,
-    scales: tuple[float, ...],
-    stiffness_guesses: tuple[float, ...] = (10000.0,),
+    starts: tuple[tuple[float, float | None], ...],
     compiled: bool = False,
 ):
-    """Build one layout's NLP once and solve it from every guess (runs in a worker process)."""
+    """Build one layout's NLP once and solve it from each (time scale, stiffness guess).
+
+    Runs in a worker process.
+    """
     leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
     settings = replace(base, layout=layout)
     if layout == "no_link":
@@ -142,7 +144,7 @@ def _solve_layout(
     ocp = JumpOcp(leg, settings, compiled=compiled)
     lo, hi = settings.phase_duration_bounds_s
     out = []
-    for scale, k_guess in _starts(base, layout, scales, stiffness_guesses):
+    for scale, k_guess in starts:
         times = [float(np.clip(x, lo, hi)) for x in initial_guess_times(layout, th, tt, scale)]
         if settings.activation_time_s is not None:  # put the boundary where it must be
             n_before = 1 if layout == "flat" else 2
@@ -210,17 +212,20 @@ def solve_jump(
         for lay in layouts
         for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
     ]
-    # one task per (layout, time scale): the layouts' solve times differ by 10x, and a task
-    # per layout left one worker running the slowest layout's starts in a row
-    tasks = [(lay, (ts,)) for lay in layouts for ts in time_scales]
+    # one task per start: the starts' solve times differ by 10x (5…70 s on the default
+    # solve), and a task per layout, or per (layout, time scale), left one worker running
+    # the slowest starts in a row; building a layout's NLP again costs well under a second
+    # the link layouts' starts first (the slowest: 7–65 s against 3–5 s without the link),
+    # so that the short ones fill the gaps at the end; the table keeps the order of cands
+    order = sorted(range(len(cands)), key=lambda i: cands[i].layout == "no_link")
+    tasks = [(cands[i].layout, ((cands[i].time_scale, cands[i].stiffness_guess),)) for i in order]
     own = executor is None
     if own:
         n = workers or os.cpu_count() or 1
         executor = process_pool(min(n, len(tasks)))  # workers die with this process
     try:
         futures = [
-            executor.submit(_solve_layout, base, lay, scales, tuple(stiffness_guesses), compiled)
-            for lay, scales in tasks
+            executor.submit(_solve_starts, base, lay, starts, compiled) for lay, starts in tasks
         ]
         if progress is not None:
             done, best = 0, -math.inf
@@ -229,8 +234,9 @@ def solve_jump(
                 ok = [x.apex_m for x in f.result() if x.success]
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
-                progress(f"{done}/{len(futures)} start groups solved; best jump so far {shown}")
-        sols = [sol for f in futures for sol in f.result()]
+                progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
+        done_sols = [sol for f in futures for sol in f.result()]
+        sols = [done_sols[order.index(i)] for i in range(len(cands))]
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
             executor.shutdown(wait=False, cancel_futures=True)  # workers die with us

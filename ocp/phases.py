@@ -21,7 +21,10 @@ variables and rows, which is kept as it was when each programme had its own buil
 
 from __future__ import annotations
 
+import ctypes
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -43,8 +46,47 @@ __all__ = [
 ]
 
 
+_BLAS_SET: list[bool] = [False]
+
+
+def one_blas_thread() -> int | None:
+    """Run the OpenBLAS bundled with CasADi (IPOPT's MUMPS calls it) on one thread.
+
+    Unless ``OPENBLAS_NUM_THREADS`` is set, when the user's choice stands. On the 2-core
+    machine the threaded BLAS made IPOPT's iterates depend on the number of cores (the `toe`
+    starts of the default solve took 540 and 822 iterations with two threads, 389 and 257
+    with one), and the multistart's worker processes, one per core, spent most of their
+    linear-algebra time in the BLAS threads' system calls (50 of 63 s CPU), not computing.
+    With one thread the results are the same on every machine.
+
+    Returns:
+        The thread count set (1), or None if left as it is (the variable is set, or the
+        library is not found).
+    """
+    if _BLAS_SET[0] or os.environ.get("OPENBLAS_NUM_THREADS"):
+        return None
+    _BLAS_SET[0] = True
+    # the file IPOPT's plugin loads by its soname (the wheel ships copies under other
+    # names); loaded here first, the plugin's own load then finds it in memory
+    path = Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"
+    try:
+        maps = Path("/proc/self/maps").read_text().split()
+        path = next((x for x in maps if "libcasadi-tp-openblas" in x), path)
+    except OSError:
+        pass
+    try:
+        ctypes.CDLL(str(path)).openblas_set_num_threads(1)
+    except (OSError, AttributeError):
+        return None
+    return 1
+
+
 def ipopt_options(max_iter: int, extra: tuple[tuple[str, object], ...] = ()) -> dict:
-    """IPOPT's options of every programme (quiet, adaptive barrier, tol 1e-6)."""
+    """IPOPT's options of every programme (quiet, adaptive barrier, tol 1e-6).
+
+    Also sets CasADi's BLAS to one thread (:func:`one_blas_thread`).
+    """
+    one_blas_thread()
     ipopt = {
         "print_level": 0,
         "max_iter": max_iter,
@@ -64,14 +106,20 @@ class NlpBuilder:
     :class:`~jumpctl.ocp.structured.StructuredNlp`).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, native: bool = True) -> None:
+        """Start an empty NLP.
+
+        Args:
+            native: Compiled evaluation of the recorded functions (see
+                :class:`~jumpctl.ocp.structured.StructuredNlp`).
+        """
         self.w: list = []
         self.lbw: list = []
         self.ubw: list = []
         self.g: list = []
         self.lbg: list = []
         self.ubg: list = []
-        self.rec = StructuredNlp()
+        self.rec = StructuredNlp(native)
 
     @property
     def n_w(self) -> int:

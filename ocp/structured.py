@@ -61,9 +61,21 @@ class _Term:
 class StructuredNlp:
     """Records the calls of an NLP's nonlinear functions; builds the solver's derivatives."""
 
-    def __init__(self) -> None:
+    def __init__(self, native: bool = True) -> None:
+        """Start an empty record.
+
+        Args:
+            native: Evaluate the Jacobians and Hessians of the recorded functions compiled
+                to C (:func:`jumpctl.ocp.compiled.native_functions`; the same numbers,
+                several times faster) when a compiler is available; False keeps them in
+                CasADi's virtual machine (needed to expand the NLP or to generate its C as a
+                whole).
+        """
         self._packed: dict[str, _Packed] = {}
         self._terms: list[_Term] = []
+        self.native = native
+        #: Whether the derivatives are evaluated compiled (set by :meth:`finalize`).
+        self.native_used = False
 
     def _pack(self, fn: ca.Function) -> _Packed:
         key = fn.name()
@@ -123,6 +135,22 @@ class StructuredNlp:
             off += n
         return out
 
+    def _go_native(self) -> None:
+        """Swap every packed Jacobian and Hessian for its compiled twin.
+
+        The functions themselves stay interpreted: CasADi differentiates the objective through
+        them for IPOPT's gradient, and an external function has no derivatives.
+        """
+        from jumpctl.ocp.compiled import native_functions
+
+        packed = list(self._packed.values())
+        loaded = native_functions([(p.J, p.H) for p in packed])
+        if loaded is None:
+            return
+        for p, (J, H) in zip(packed, loaded, strict=True):
+            p.J, p.H = J, H
+        self.native_used = True
+
     def finalize(self, w: ca.MX, f: ca.MX, g: ca.MX) -> tuple[dict, dict]:
         """The NLP and the solver options with the assembled derivatives.
 
@@ -141,6 +169,8 @@ class StructuredNlp:
         """
         ng = g.numel()
         terms = self._terms
+        if self.native:
+            self._go_native()
         Yvs = [t.Yv for t in terms]
         # constant matrices of the affine outer layer, from one evaluation each
         outer_in = [w, *Yvs]
@@ -153,7 +183,10 @@ class StructuredNlp:
         probes = [[rng.normal(size=v.sparsity().shape) for v in outer_in] for _ in range(2)]
         vals = [consts(*p) for p in probes]
         for a, b in zip(vals[0], vals[1], strict=True):
-            if a.sparsity() != b.sparsity() or np.abs(np.array(a - b)).max(initial=0) > 1e-9:
+            # compared on the nonzeros: a dense copy of the constraint Jacobian's constant
+            # part (rows x variables) cost seconds per build on a refined mesh
+            diff = np.abs(np.asarray(a.nonzeros()) - np.asarray(b.nonzeros()))
+            if a.sparsity() != b.sparsity() or diff.max(initial=0.0) > 1e-9:
                 raise ModelError(
                     "structured NLP: g must be affine, f quadratic in w and affine in the "
                     "recorded outputs, and every recorded input affine in w"

@@ -108,3 +108,35 @@ def test_stiff_human_link_stays_taut_between_nodes():
     sol, table = solve_jump(base, ("toe",), time_scales=(1.0,), executor=SerialExecutor())
     assert sol.stiffness_N_per_m == 3e5  # a stiff link is engaged
     assert dynamics_gaps(LegModel(urdf), sol) < 0.05
+
+
+def _blas_threads(env: dict) -> int:
+    """CasADi's OpenBLAS thread count after building and solving a tiny IPOPT problem."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import casadi as ca, ctypes, pathlib\n"
+        "from jumpctl.ocp.phases import ipopt_options\n"
+        "x = ca.SX.sym('x')\n"
+        "s = ca.nlpsol('s', 'ipopt', {'x': x, 'f': (x - 1) ** 2},"
+        " {'print_time': False, 'ipopt': ipopt_options(10)})\n"
+        "s(x0=0)\n"
+        "maps = pathlib.Path('/proc/self/maps').read_text().split()\n"
+        "libs = sorted({p for p in maps if 'libcasadi-tp-openblas' in p})\n"
+        "assert len(libs) == 1, libs\n"
+        "print(ctypes.CDLL(libs[0]).openblas_get_num_threads())\n"
+    )
+    full = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env={**full, **env}, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    return int(out.stdout.split()[-1])
+
+
+def test_ipopt_linear_algebra_runs_on_one_thread_unless_the_user_says_otherwise():
+    """One BLAS thread (the same iterates on every machine), unless OPENBLAS_NUM_THREADS."""
+    assert _blas_threads({}) == 1
+    assert _blas_threads({"OPENBLAS_NUM_THREADS": "2"}) == 2

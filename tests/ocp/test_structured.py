@@ -49,3 +49,58 @@ def test_structured_nlp_rejects_a_nonaffine_input():
     (y,) = rec.call(fn, 1, ca.sin(w[0]))
     with pytest.raises(ModelError, match="affine"):
         rec.finalize(w, y, w[1])
+
+
+def _packed_classes(rec):
+    return {p.H.class_name() for p in rec._packed.values()}
+
+
+def test_compiled_derivatives_equal_the_interpreted_ones_bitwise(leg, rng):
+    """The C-compiled Jacobian and Hessian blocks give the same numbers, bit for bit."""
+    from jumpctl.model import fast
+
+    settings = JumpOcpSettings(layout="toe", nodes=3)
+    native = JumpOcp(leg, settings)  # the shared cache: built once, as in a solve
+    with fast.disabled():
+        interpreted = JumpOcp(leg, settings)
+    assert native.native_derivatives and not interpreted.native_derivatives
+    lo = np.where(np.isfinite(native.lbw), native.lbw, -1.0)
+    hi = np.where(np.isfinite(native.ubw), native.ubw, 1.0)
+    for _ in range(2):
+        w = rng.uniform(lo, np.maximum(hi, lo))
+        lf, lg = rng.normal(), rng.normal(size=native.lbg.size)
+        for name, args in (("jac_g", (w, [])), ("hess_lag", (w, [], lf, lg))):
+            a = native.derivatives[name](*args)
+            b = interpreted.derivatives[name](*args)
+            a, b = (a[-1], b[-1]) if isinstance(a, (list, tuple)) else (a, b)
+            assert a.sparsity() == b.sparsity()
+            assert np.array_equal(np.array(a.nonzeros()), np.array(b.nonzeros())), name
+
+
+def test_native_blocks_are_external_and_fall_back_without_a_compiler(tmp_path, monkeypatch):
+    """Compiled when a compiler exists; interpreted (with a warning on a failed build) if not."""
+    import shutil
+
+    from jumpctl.ocp import compiled
+    from jumpctl.ocp.structured import StructuredNlp
+
+    monkeypatch.setenv("JUMPCTL_CACHE", str(tmp_path))
+    false = shutil.which("false")  # a "compiler" that always fails
+
+    def record():
+        z = ca.SX.sym("z", 2)
+        fn = ca.Function("f_sq", [z], [ca.vertcat(z[0] * z[1], ca.sin(z[1]))])
+        w = ca.MX.sym("w", 2)
+        rec = StructuredNlp()
+        (y,) = rec.call(fn, 1, w)
+        rec.finalize(w, y[0], y[1])
+        return rec
+
+    assert _packed_classes(record()) == {"External"}
+    monkeypatch.setattr(compiled.shutil, "which", lambda name: None)
+    assert _packed_classes(record()) == {"SXFunction"}
+    shutil.rmtree(tmp_path / "blocks")
+    monkeypatch.setattr(compiled.shutil, "which", lambda name: false)
+    with pytest.warns(RuntimeWarning, match="interpreted"):
+        assert _packed_classes(record()) == {"SXFunction"}
+    assert not list((tmp_path / "blocks").glob("*.so")), "a failed build left a library"
