@@ -83,6 +83,20 @@ def add_parsers(sub) -> None:
         "--max-iter", type=positive_int, default=1000, help="IPOPT iteration limit per start"
     )
     o.add_argument(
+        "--time-scales",
+        default="1.0,0.8",
+        metavar="S1,S2,...",
+        help="multistart: time scalings of the simulated-jump guess, one start each (and "
+        "per stiffness guess with the link; default 1.0,0.8)",
+    )
+    o.add_argument(
+        "--stiffness-guesses",
+        default=None,
+        metavar="K1,K2,...",
+        help="multistart: initial link stiffnesses [N/m] when the stiffness is free (default "
+        "2000,20000 for the robot, 3e5,1e6 for a human)",
+    )
+    o.add_argument(
         "--mesh-tol",
         type=float,
         default=MESH_TOL,
@@ -280,6 +294,19 @@ def _progress_printer(a: argparse.Namespace, t0: float):
     return say
 
 
+def _positive_list(flag: str, text: str) -> tuple[float, ...]:
+    """Comma-separated finite positive numbers, at least one, or a ParameterError."""
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ParameterError(flag, text, "must be comma-separated numbers") from None
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise ParameterError(flag, text, "must be one or more finite numbers > 0")
+    if len(set(values)) != len(values):
+        raise ParameterError(flag, text, "has a value twice (the same start twice)")
+    return values
+
+
 def _solve(a: argparse.Namespace) -> int:
     from jumpctl.ocp.checks import violation_text
     from jumpctl.ocp.mesh import refine_jump
@@ -292,6 +319,16 @@ def _solve(a: argparse.Namespace) -> int:
         raise ParameterError("--mesh-tol", a.mesh_tol, "must be a finite number > 0")
     if a.max_refinements < 0:
         raise ParameterError("--max-refinements", a.max_refinements, "must be >= 0")
+    time_scales = _positive_list("--time-scales", a.time_scales)
+    k_guesses = None
+    if a.stiffness_guesses is not None:
+        k_guesses = _positive_list("--stiffness-guesses", a.stiffness_guesses)
+        if a.no_link or a.stiffness is not None:
+            raise ParameterError(
+                "--stiffness-guesses",
+                a.stiffness_guesses,
+                "needs a free link stiffness (not with --no-link or --stiffness)",
+            )
     human = a.model == "human"
     subject = None
     if human:
@@ -333,7 +370,8 @@ def _solve(a: argparse.Namespace) -> int:
             layouts,
             workers=a.workers,
             compiled=a.compile,
-            stiffness_guesses=setup.stiffness_guesses_N_per_m,
+            time_scales=time_scales,
+            stiffness_guesses=k_guesses or setup.stiffness_guesses_N_per_m,
             progress=say,
         )
         sol, mesh = refine_jump(

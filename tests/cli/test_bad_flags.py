@@ -32,6 +32,11 @@ BAD = [  # (arguments, text the message must contain)
     (["solve", "--trunk-range", "30", "10"], "--trunk-range"),
     (["solve", "--max-angular-momentum", "-1"], "--max-angular-momentum"),
     (["solve", "--flight", "sideways"], "--flight"),
+    (["solve", "--time-scales", "1.0,-0.8"], "--time-scales"),
+    (["solve", "--time-scales", ","], "--time-scales"),
+    (["solve", "--time-scales", "1,1"], "--time-scales"),
+    (["solve", "--stiffness-guesses", "2e3,abc"], "--stiffness-guesses"),
+    (["solve", "--no-link", "--stiffness-guesses", "2e3"], "--stiffness-guesses"),
     (["land", "--impact-duration", "0"], "--impact-duration"),
     (["land", "--lead-time", "-1"], "--lead-time"),
 ]

@@ -140,3 +140,22 @@ def test_ipopt_linear_algebra_runs_on_one_thread_unless_the_user_says_otherwise(
     """One BLAS thread (the same iterates on every machine), unless OPENBLAS_NUM_THREADS."""
     assert _blas_threads({}) == 1
     assert _blas_threads({"OPENBLAS_NUM_THREADS": "2"}) == 2
+
+
+@pytest.mark.slow
+def test_the_multistart_flags_choose_the_starts(tmp_path):
+    """--time-scales and --stiffness-guesses: one start per (scale, guess), in the table."""
+    import json
+
+    out = tmp_path / "s"
+    argv = ["solve", "--layouts", "no_link,flat", "--nodes", "4", "--max-refinements", "0"]
+    argv += ["--time-scales", "0.9,1.1", "--stiffness-guesses", "5000", "--workers", "1"]
+    assert main([*argv, "--out", str(out)]) == 0
+    table = json.loads((out / "summary.json").read_text())["multistart"]
+    starts = [(r["layout"], r["time_scale"], r["stiffness_guess_N_per_m"]) for r in table]
+    assert starts == [
+        ("no_link", 0.9, None),
+        ("no_link", 1.1, None),
+        ("flat", 0.9, 5000.0),
+        ("flat", 1.1, 5000.0),
+    ]
