@@ -93,10 +93,17 @@ __all__ = [
     "LAYOUTS",
     "FLIGHTS",
     "STIFFNESS_BOUNDS_N_PER_M",
+    "TORQUE_RATE_PENALTIES",
+    "TORQUE_RATE_REFERENCE_S",
     "FreeSquatStart",
 ]
 
 #: Default bounds of a free link stiffness by model kind [N/m] (``JumpOcpSettings.model``).
+#: Forms of the torque-change penalty (``JumpOcpSettings.torque_rate_penalty``).
+TORQUE_RATE_PENALTIES = ("sum", "integral")
+#: The interval whose Σ‖Δτ‖² the ``"integral"`` penalty equals on a uniform mesh [s].
+TORQUE_RATE_REFERENCE_S = 1e-3
+
 STIFFNESS_BOUNDS_N_PER_M: dict[str, tuple[float, float]] = {
     "biarticular_leg": (500.0, 60000.0),
     "human": (5e4, 5e6),
@@ -216,6 +223,13 @@ class JumpOcpSettings:
             the robot (20 N·m) and 0.7–2.0 m for the human (259–445 N·m): counted in stall
             torques with the robot's 4e-3 m for both, the human's plan balanced 0.4 s on its
             toes and its replay did not take off (0.076 m planned), so the weight stays in N·m.
+        torque_rate_penalty: ``"sum"`` (default): the penalty is Σ‖Δτ‖² over the nodes, which
+            shrinks as the mesh is refined (halving every interval of a smooth torque halves
+            it), so the objective itself changes from one refinement round to the next.
+            ``"integral"``: ``TORQUE_RATE_REFERENCE_S`` × ∫‖τ̇‖² dt, exact for the linear
+            torque (Σ‖Δτ_i‖²/h_i), the same for every mesh that holds the same torque: the sum
+            penalty of a uniform mesh of 1 ms intervals, and a problem whose optimum does not
+            move with the mesh.
         max_iter: IPOPT iteration limit.
         free_squat_knee_range_rad: If given, the squat posture is a decision variable too: the
             start is at rest with the knee within this range [rad], the trunk within its range,
@@ -259,6 +273,7 @@ class JumpOcpSettings:
     )
     flight_stop_fraction: float = 0.5
     torque_rate_weight: float = 1e-5
+    torque_rate_penalty: str = "sum"
     max_iter: int = 1000
     free_squat_knee_range_rad: tuple[float, float] | None = None
     urdf_path: str | None = None
@@ -320,6 +335,12 @@ class JumpOcpSettings:
         w = self.torque_rate_weight
         if not (isinstance(w, (int, float)) and math.isfinite(w) and w >= 0):
             raise ParameterError("torque_rate_weight", w, "must be a finite number >= 0 [m]")
+        if self.torque_rate_penalty not in TORQUE_RATE_PENALTIES:
+            raise ParameterError(
+                "torque_rate_penalty",
+                self.torque_rate_penalty,
+                f"must be one of {', '.join(TORQUE_RATE_PENALTIES)}",
+            )
         lo_d, hi_d = self.phase_duration_bounds_s
         if not (math.isfinite(lo_d) and 0 <= lo_d < hi_d):
             raise ParameterError("phase_duration_bounds_s", (lo_d, hi_d), "need 0 <= min < max")
@@ -488,7 +509,7 @@ class JumpOcp:
             tr.add_dynamics(nlp, lib, ph, k, L0)
             if c == Contact.FLIGHT:
                 self._flight_rows(nlp, ph, lines, vz_takeoff, p == s.takeoff_phase + 1)
-                obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+                obj_reg = obj_reg + self._torque_rate(nlp, ph)
                 # ∫ τ² dt of the linear torque, exactly (a recorded call: dt is a variable)
                 effort_fn = impact_functions(lib)[3]
                 dts = ph.dt if ph.phase.fractions is not None else ca.repmat(ph.dt, 1, N)
@@ -515,7 +536,7 @@ class JumpOcp:
                 rows += taut_rows(L, Tn, L0)
             nlp.add_g(ca.vertcat(*rows), 0.0, np.inf)
             add_point_box(nlp, leg, ph, Xp, Up, lines)
-            obj_reg = obj_reg + ca.sumsqr(U[:, 1:] - U[:, :-1])
+            obj_reg = obj_reg + self._torque_rate(nlp, ph)
             if last:
                 # take-off: no normal force, hence (friction cone) no tangential force
                 nlp.add_g(ca.vertcat(fz[-1], fx[-1]), 0.0, 0.0)
@@ -561,6 +582,19 @@ class JumpOcp:
             self.solver = ca.nlpsol("jump", "ipopt", str(lib_path), opts)
         else:
             self.solver = ca.nlpsol("jump", "ipopt", self.nlp, opts)
+
+    def _torque_rate(self, nlp: NlpBuilder, ph: PhaseVars):
+        """The phase's torque-change penalty (see ``JumpOcpSettings.torque_rate_penalty``)."""
+        dU = ph.U[:, 1:] - ph.U[:, :-1]
+        if self.s.torque_rate_penalty == "sum":
+            return ca.sumsqr(dU)
+        du = ca.SX.sym("du", dU.shape[0])
+        h = ca.SX.sym("h")
+        rate = ca.Function("torque_rate_integral", [du, h], [ca.sumsqr(du) / h])
+        N = ph.N
+        dts = ph.dt if ph.phase.fractions is not None else ca.repmat(ph.dt, 1, N)
+        (r,) = nlp.call(rate, N, dU, dts)  # a recorded call: h is a variable
+        return TORQUE_RATE_REFERENCE_S * ca.sum2(r)
 
     def _flight_rows(self, nlp: NlpBuilder, ph: PhaseVars, lines, vz_takeoff, rise: bool) -> None:
         """A flight phase: the rise to the apex or the descent to touchdown.

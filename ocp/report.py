@@ -95,6 +95,7 @@ def _modelling_choices(s) -> dict:
         "countermovement_allowed": s.allow_countermovement,
         "phase_duration_bounds_s": list(s.phase_duration_bounds_s),
         "torque_rate_weight_m": s.torque_rate_weight,
+        "torque_rate_penalty": s.torque_rate_penalty,
         "flight_effort_weight": s.flight_effort_weight if s.flight != "none" else None,
     }
 

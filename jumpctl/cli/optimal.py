@@ -129,6 +129,14 @@ def add_parsers(sub) -> None:
         "between two nodes (default 1e-5; a modelling choice, see the README)",
     )
     o.add_argument(
+        "--torque-rate-penalty",
+        choices=("sum", "integral"),
+        default="sum",
+        help="the torque-change penalty: sum of squared changes between nodes (default; it "
+        "shrinks as the mesh is refined) or 1 ms x the integral of the squared torque rate "
+        "(the same on every mesh)",
+    )
+    o.add_argument(
         "--flight",
         choices=("apex", "touchdown", "none"),
         default="apex",
@@ -277,6 +285,7 @@ FIELDS = {
     "damping_N_s_per_m": "--damping",
     "activation_time_s": "--activation-time",
     "torque_rate_weight": "--torque-rate-weight",
+    "torque_rate_penalty": "--torque-rate-penalty",
     "max_angular_momentum": "--max-angular-momentum",
     "trunk_pitch_range_rad": "--trunk-range",
     "cop_margin_m": "--cop-margin",
@@ -485,7 +494,7 @@ def _land(a: argparse.Namespace) -> int:
 
 def _constraint_options(a: argparse.Namespace) -> dict:
     """The push-off's and flight's modelling choices the user set (JumpOcpSettings fields)."""
-    out: dict = {"flight": a.flight}
+    out: dict = {"flight": a.flight, "torque_rate_penalty": a.torque_rate_penalty}
     if a.max_angular_momentum is not None:
         if a.max_angular_momentum < 0:
             raise ParameterError("--max-angular-momentum", a.max_angular_momentum, "must be >= 0")

@@ -413,3 +413,39 @@ def test_summary_states_the_modelling_choices_and_the_planned_flight(leg, small_
     assert fl["angular_momentum_apex_kg_m2_per_s"] == pytest.approx(
         fl["angular_momentum_takeoff_kg_m2_per_s"], abs=2e-4
     )
+
+
+@pytest.mark.parametrize("penalty", ["integral", "sum"])
+def test_torque_rate_penalty_on_a_split_mesh(leg, penalty):
+    """The integral penalty is the same on a mesh with every interval split; the sum halves.
+
+    The split mesh holds the same plan (the same linear torque, the same take-off and apex
+    nodes), so with ``"integral"`` the whole objective (apex, torque rate, flight effort) is
+    unchanged; with ``"sum"`` its penalty term halves, which is why a refined optimum climbs.
+    """
+    from dataclasses import replace
+
+    import casadi as ca
+    from jumpctl.ocp.mesh import _split, _warm_start
+    from jumpctl.ocp.multistart import _solve_starts
+
+    s = JumpOcpSettings(layout="no_link", nodes=3, torque_rate_penalty=penalty)
+    (sol,) = _solve_starts(s, "no_link", ((1.0, None),))
+    assert sol.success
+    split = _split(sol, np.ones(sol.n_intervals, bool))
+    fine = JumpOcp(leg, replace(s, mesh=split[0]))
+    x_fine = _warm_start(fine, sol, split)
+    coarse = JumpOcp(leg, s)
+
+    def objective(ocp, x):
+        return float(ca.Function("f", [ocp.nlp["x"]], [ocp.nlp["f"]])(x))
+
+    f_c, f_f = objective(coarse, sol.x), objective(fine, x_fine)
+    assert float(fine.apex_fn(x_fine)) == pytest.approx(sol.apex_m, abs=1e-12)
+    dtau = np.diff(sol.tau, axis=0)
+    penalty_sum = s.torque_rate_weight * float((dtau**2).sum())
+    assert penalty_sum > 1e-5  # what halving would move: far above the rounding below
+    if penalty == "integral":
+        assert abs(f_f - f_c) < 1e-8  # rounding of the graded flight mesh's interval times
+    else:  # the fine mesh's penalty is half the coarse one's
+        assert f_f - f_c == pytest.approx(-0.5 * penalty_sum, rel=1e-6)
