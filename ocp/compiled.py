@@ -5,8 +5,10 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -99,7 +101,7 @@ def native_functions(
     contraction). A library depends only on its functions, not on the mesh, so it is reused
     by every mesh round, every start and every later run: its key is a hash of the
     functions' serialised form (every number and operation), the CasADi version (which
-    writes the C) and :data:`NATIVE_FLAGS`.
+    writes the C), :data:`NATIVE_FLAGS` and the platform.
 
     Args:
         groups: Tuples of CasADi Functions (each with a unique name within its group).
@@ -118,7 +120,8 @@ def native_functions(
     if cc is None:
         return None
     out_dir = cache_dir or default_cache_dir() / "blocks"
-    tail = ca.__version__ + " ".join(NATIVE_FLAGS)
+    # the machine too: a home directory shared by machines of different kinds
+    tail = " ".join((ca.__version__, *NATIVE_FLAGS, sys.platform, platform.machine()))
     libs = []
     for fns in groups:
         h = hashlib.sha256(tail.encode())
