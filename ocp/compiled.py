@@ -85,9 +85,12 @@ def compiled_library(nlp: dict, derivatives: dict, opts: dict, lib: Path) -> Pat
     return lib
 
 
-#: The compiler flags of the native libraries (part of their key). ``-O1``: as fast as
-#: ``-O2`` here and quicker to build; no FMA contraction, so every machine rounds alike.
-NATIVE_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+#: The compiler flags of the native libraries (part of their key). ``-O0``: the largest
+#: function (a flight interval's Hessian) builds in 2.4 s against 11.4 s at ``-O1`` and
+#: runs 0.43 against 0.32 ms per 20 calls (CasADi's virtual machine: 1.9 ms), so a new
+#: machine or model starts sooner at a small cost per iteration; no FMA contraction, so every
+#: machine rounds alike.
+NATIVE_FLAGS = ("-O0", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def native_functions(
@@ -97,7 +100,7 @@ def native_functions(
 
     The pieces of a structured NLP (one collocation interval, its Jacobian and Hessian, ...)
     are evaluated by CasADi's virtual machine at every IPOPT iteration; compiled, the same
-    algorithm runs 4–8× faster and gives bitwise the same numbers (``-O1``, no FMA
+    algorithm runs about 4× faster and gives bitwise the same numbers (no FMA
     contraction). A library depends only on its functions, not on the mesh, so it is reused
     by every mesh round, every start and every later run: its key is a hash of the
     functions' serialised form (every number and operation), the CasADi version (which
