@@ -85,12 +85,11 @@ def compiled_library(nlp: dict, derivatives: dict, opts: dict, lib: Path) -> Pat
     return lib
 
 
-#: The compiler flags of the native libraries (part of their key). ``-O0``: the largest
-#: function (a flight interval's Hessian) builds in 2.4 s against 11.4 s at ``-O1`` and
-#: runs 0.43 against 0.32 ms per 20 calls (CasADi's virtual machine: 1.9 ms), so a new
-#: machine or model starts sooner at a small cost per iteration; no FMA contraction, so every
-#: machine rounds alike.
-NATIVE_FLAGS = ("-O0", "-ffp-contract=off", "-fPIC", "-shared")
+#: The compiler flags of the native libraries (part of their key). ``-O1``: the default
+#: solve took 2 min 00 s (192 s CPU) against 2 min 20 s (219 s) at ``-O0``, whose libraries
+#: build 3–5× faster (the robot's 22 functions: 17 s at ``-O0``, 53 s at ``-O1``, once per
+#: machine and model); no FMA contraction, so every machine rounds alike.
+NATIVE_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
 
 
 def native_functions(
