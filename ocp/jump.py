@@ -98,12 +98,12 @@ __all__ = [
     "FreeSquatStart",
 ]
 
-#: Default bounds of a free link stiffness by model kind [N/m] (``JumpOcpSettings.model``).
 #: Forms of the torque-change penalty (``JumpOcpSettings.torque_rate_penalty``).
 TORQUE_RATE_PENALTIES = ("sum", "integral")
 #: The interval whose Σ‖Δτ‖² the ``"integral"`` penalty equals on a uniform mesh [s].
 TORQUE_RATE_REFERENCE_S = 1e-3
 
+#: Default bounds of a free link stiffness by model kind [N/m] (``JumpOcpSettings.model``).
 STIFFNESS_BOUNDS_N_PER_M: dict[str, tuple[float, float]] = {
     "biarticular_leg": (500.0, 60000.0),
     "human": (5e4, 5e6),

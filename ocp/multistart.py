@@ -212,11 +212,11 @@ def solve_jump(
         for lay in layouts
         for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
     ]
-    # one task per start: the starts' solve times differ by 10x (5…70 s on the default
+    # One task per start: the starts' solve times differ by 10x (5…70 s on the default
     # solve), and a task per layout, or per (layout, time scale), left one worker running
-    # the slowest starts in a row; building a layout's NLP again costs well under a second
-    # the link layouts' starts first (the slowest: 7–65 s against 3–5 s without the link),
-    # so that the short ones fill the gaps at the end; the table keeps the order of cands
+    # the slowest starts in a row; building a layout's NLP again costs well under a second.
+    # The link layouts' starts go first (the slowest: 7–65 s against 3–5 s without the
+    # link), so that the short ones fill the gaps at the end; the table keeps cands' order.
     order = sorted(range(len(cands)), key=lambda i: cands[i].layout == "no_link")
     tasks = [(cands[i].layout, ((cands[i].time_scale, cands[i].stiffness_guess),)) for i in order]
     own = executor is None
@@ -235,8 +235,9 @@ def solve_jump(
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
                 progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
-        done_sols = [sol for f in futures for sol in f.result()]
-        sols = [done_sols[order.index(i)] for i in range(len(cands))]
+        sols: list = [None] * len(cands)
+        for i, f in zip(order, futures, strict=True):
+            (sols[i],) = f.result()
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
             executor.shutdown(wait=False, cancel_futures=True)  # workers die with us

@@ -185,8 +185,8 @@ class StructuredNlp:
         for a, b in zip(vals[0], vals[1], strict=True):
             # compared on the nonzeros: a dense copy of the constraint Jacobian's constant
             # part (rows x variables) cost seconds per build on a refined mesh
-            diff = np.abs(np.asarray(a.nonzeros()) - np.asarray(b.nonzeros()))
-            if a.sparsity() != b.sparsity() or diff.max(initial=0.0) > 1e-9:
+            same = a.sparsity() == b.sparsity()
+            if not same or np.abs(np.subtract(a.nonzeros(), b.nonzeros())).max(initial=0) > 1e-9:
                 raise ModelError(
                     "structured NLP: g must be affine, f quadratic in w and affine in the "
                     "recorded outputs, and every recorded input affine in w"
