@@ -523,8 +523,19 @@ class JumpOcp:
             Xp, Up, (wr, L, Tn, com, vcom) = tr.path_points(nlp, lib, ph, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
             ground = contact_rows(fx, fz, mu)
+            heel_off = c == Contact.FLAT_FOOT and programme[p + 1][1].contact == Contact.TOE_PIVOT
             if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
-                ground += cop_rows(my, fz, span, s.cop_margin_m)
+                cop = ca.vertcat(*cop_rows(my, fz, span, s.cop_margin_m))
+                if heel_off:
+                    # the heel lifts when its force reaches zero: the phase ends with the
+                    # centre of pressure at the toe (My = 0). Without this row the plan lifted
+                    # the heel with the centre of pressure a margin behind the toe, where the
+                    # toe pivot's first acceleration is heel-down; the replay kept the heel
+                    # down for 6 ms (a human plan) and then fell back onto it
+                    nlp.add_g(cop[:, :-1], 0.0, np.inf)
+                    nlp.add_g(my[-1], 0.0, 0.0)
+                else:
+                    ground.append(cop)
             G = ca.vertcat(*ground)
             nlp.add_g(G[:, :-1] if last else G, 0.0, np.inf)
             # trunk within its range (no jack-knife swing), no countermovement (a squat jump)

@@ -264,12 +264,16 @@ def _collocation_wrenches(leg, ocp, sol):
             for where, q, v, a in (("start", q0, v0, a0), ("mid", qm, vm, am), ("end", q1, v1, a1)):
                 pad = np.zeros(3 - nb)
                 w = pin.rnea(air, d_air, *(np.concatenate([pad, x]) for x in (q, v, a)))[:3]
-                out.append((c, where, *w))
+                last = where == "end" and i == ph.N - 1
+                out.append((c, "final" if last else where, *w))
     return out
 
 
 def test_contact_rows_hold_at_every_collocation_point(leg, small_solution):
     """Friction cone, Fz ≥ 0 and COP at the middle and end of every interval, not only the start.
+
+    The flat-foot phase ends at the heel-off with the centre of pressure at the toe (the heel's
+    force zero), not a margin behind it.
 
     With the contact rows at the interval starts only, |Fx|/Fz reached 1.6 at the midpoints
     of this very problem (μ = 0.8); the tolerance is 1e-4 body weights, the scale of IPOPT's
@@ -280,14 +284,38 @@ def test_contact_rows_hold_at_every_collocation_point(leg, small_solution):
     mu, tol = s.friction_coefficient, 1e-4 * leg.mass_kg * leg.gravity_mps2
     span = -float(leg.heel_in_foot[0])
     points = _collocation_wrenches(leg, ocp, sol)
-    assert {p[1] for p in points} == {"start", "mid", "end"}
-    for c, _where, fx, fz, my in points[:-1]:  # the last is the take-off: checked below
+    assert {p[1] for p in points} == {"start", "mid", "end", "final"}
+    heel_offs = 0
+    for c, where, fx, fz, my in points[:-1]:  # the last is the take-off: checked below
         assert fz >= -tol
         assert abs(fx) <= mu * fz + tol
-        if c == Contact.FLAT_FOOT:
+        if c == Contact.FLAT_FOOT and where == "final":  # the heel-off: heel force zero
+            assert abs(my) <= tol * span
+            heel_offs += 1
+        elif c == Contact.FLAT_FOOT:
             assert s.cop_margin_m * fz - tol <= my <= (span - s.cop_margin_m) * fz + tol
+    assert heel_offs == 1
     _, _, fx, fz, _ = points[-1]
     assert abs(fz) < tol and abs(fx) < tol  # take-off: no normal, hence no tangential force
+
+
+def test_heel_off_is_where_the_heel_force_vanishes(leg, small_solution):
+    """At the heel-off the toe pivot's own dynamics lift the heel (independent of the rows).
+
+    The first toe-pivot node's pitch acceleration by ``pin.aba`` of the toe model under the
+    node's torque is ≥ 0 (heel up): the heel lifts because its force has reached zero. Before
+    the heel-off row it was −30.3 rad/s² on this plan (My 0.467 N·m at the heel-off, the centre
+    of pressure 1.1 cm behind the toe), and a human plan's replay kept the heel
+    down for 6 ms and then fell back onto it.
+    """
+    ocp, sol, _ = small_solution
+    toe = next(ph for ph in ocp.phases if ph.contact == Contact.TOE_PIVOT)
+    _, X, U, _ = toe.unpack(sol.x)
+    m, d = leg.models[Contact.TOE_PIVOT], leg.datas[Contact.TOE_PIVOT]
+    n = toe.n
+    a = pin.aba(m, d, X[0, :n], X[0, n:], np.concatenate([[0.0], U[0]]))
+    assert X[0, n] == pytest.approx(0.0, abs=1e-9)  # the foot at rest on the ground
+    assert a[0] >= -1e-3
 
 
 def _reintegrated_positive_work(leg, sol, samples: int = 200):
