@@ -94,14 +94,18 @@ __all__ = [
     "FLIGHTS",
     "STIFFNESS_BOUNDS_N_PER_M",
     "TORQUE_RATE_PENALTIES",
+    "TORQUE_RATE_REFERENCE_NODES",
     "TORQUE_RATE_REFERENCE_S",
     "FreeSquatStart",
 ]
 
 #: Forms of the torque-change penalty (``JumpOcpSettings.torque_rate_penalty``).
-TORQUE_RATE_PENALTIES = ("sum", "integral")
+TORQUE_RATE_PENALTIES = ("phase", "integral", "sum")
 #: The interval whose Σ‖Δτ‖² the ``"integral"`` penalty equals on a uniform mesh [s].
 TORQUE_RATE_REFERENCE_S = 1e-3
+#: Intervals per phase of the uniform mesh whose Σ‖Δτ‖² the ``"phase"`` penalty equals (the
+#: default first mesh, ``JumpOcpSettings.nodes``).
+TORQUE_RATE_REFERENCE_NODES = 15
 
 #: Default bounds of a free link stiffness by model kind [N/m] (``JumpOcpSettings.model``).
 STIFFNESS_BOUNDS_N_PER_M: dict[str, tuple[float, float]] = {
@@ -216,20 +220,26 @@ class JumpOcpSettings:
             deceleration (stall torque over the joint's apparent inertia in flight) assumed
             available to stop each joint before its extension limit after take-off; the
             joints brake together, so less than 1.
-        torque_rate_weight: Weight of Σ‖Δτ‖² over every pair of neighbouring nodes in the
-            objective [m/(N·m)²], the torque changes in N·m (the penalty also spans the phase
-            boundaries, where the torque is continuous). A regulariser without a physical
-            value; 1e-5 m/(N·m)² is its weight since 0.1. In stall torques it is 4e-3 m for
-            the robot (20 N·m) and 0.7–2.0 m for the human (259–445 N·m): counted in stall
-            torques with the robot's 4e-3 m for both, the human's plan balanced 0.4 s on its
-            toes and its replay did not take off (0.076 m planned), so the weight stays in N·m.
-        torque_rate_penalty: ``"sum"`` (default): the penalty is Σ‖Δτ‖² over the nodes, which
-            shrinks as the mesh is refined (halving every interval of a smooth torque halves
-            it), so the objective itself changes from one refinement round to the next.
-            ``"integral"``: ``TORQUE_RATE_REFERENCE_S`` × ∫‖τ̇‖² dt, exact for the linear
-            torque (Σ‖Δτ_i‖²/h_i), the same for every mesh that holds the same torque: the sum
-            penalty of a uniform mesh of 1 ms intervals, and a problem whose optimum does not
-            move with the mesh.
+        torque_rate_weight: Weight of the torque-change penalty in the objective [m], the
+            torques counted in each motor's stall torque (joints without a motor have none),
+            so that one weight regularises a 20 N·m robot and a 300 N·m human alike. A
+            regulariser without a physical value: 4e-3 m is the robot's weight since 0.1
+            (1e-5 m/(N·m)² × (20 N·m)²). Counted in N·m, as before 0.8, it was 300 times
+            stronger for the human than for the robot and 23 % of the human's objective.
+        torque_rate_penalty: The torques are counted in stall torques (Δτ/τ_stall) in each
+            form. ``"phase"`` (default): the integral of the squared torque rate over each
+            phase's normalised time s = t/T, ∫₀¹ ‖dτ/ds‖² ds = Σ_i ‖Δτ_i‖²/f_i (f_i the
+            interval's fraction of its phase, exact for the linear torque), divided by
+            ``TORQUE_RATE_REFERENCE_NODES``: the old sum on the uniform first mesh of 15
+            intervals per phase, the same on every mesh that holds the same torque (the
+            optimum converges under refinement), and, like the sum, independent of the
+            phase durations. ``"sum"``: Σ ‖Δτ‖² over the nodes (the default before 0.8); it
+            halves when every interval is split, so the objective changed from one
+            refinement round to the next and the human's optimum climbed in every round
+            (0.2–0.5 %). ``"integral"``: ``TORQUE_RATE_REFERENCE_S`` × ∫ ‖τ̇‖² dt in real
+            time; mesh-independent too, but a ramp of Δτ over T costs Δτ²/T, so it rewards
+            slow phases: the default robot's flat-foot phase went to its 0.4 s bound
+            (0.044 s with the sum) and both of the human's first phases to theirs.
         max_iter: IPOPT iteration limit.
         free_squat_knee_range_rad: If given, the squat posture is a decision variable too: the
             start is at rest with the knee within this range [rad], the trunk within its range,
@@ -272,8 +282,8 @@ class JumpOcpSettings:
         math.radians(60.0),
     )
     flight_stop_fraction: float = 0.5
-    torque_rate_weight: float = 1e-5
-    torque_rate_penalty: str = "sum"
+    torque_rate_weight: float = 4e-3
+    torque_rate_penalty: str = "phase"
     max_iter: int = 1000
     free_squat_knee_range_rad: tuple[float, float] | None = None
     urdf_path: str | None = None
@@ -596,9 +606,18 @@ class JumpOcp:
 
     def _torque_rate(self, nlp: NlpBuilder, ph: PhaseVars):
         """The phase's torque-change penalty (see ``JumpOcpSettings.torque_rate_penalty``)."""
-        dU = ph.U[:, 1:] - ph.U[:, :-1]
+        stall = [
+            a.stall_torque_Nm if a is not None else 0.0 for a in self.s.actuators.joints.values()
+        ]
+        per_stall = ca.DM([1.0 / c if c > 0 else 0.0 for c in stall])
+        dU = (ph.U[:, 1:] - ph.U[:, :-1]) * ca.repmat(per_stall, 1, ph.N)
         if self.s.torque_rate_penalty == "sum":
             return ca.sumsqr(dU)
+        if self.s.torque_rate_penalty == "phase":
+            f = ph.phase.fractions
+            f = np.full(ph.N, 1.0 / ph.N) if f is None else np.asarray(f, float)
+            w = ca.DM(1.0 / (TORQUE_RATE_REFERENCE_NODES * f)).T
+            return ca.sum2(ca.sum1(dU**2) * w)
         du = ca.SX.sym("du", dU.shape[0])
         h = ca.SX.sym("h")
         rate = ca.Function("torque_rate_integral", [du, h], [ca.sumsqr(du) / h])

@@ -3,7 +3,12 @@
 The problem is strongly multi-modal: where the link engages (while flat-footed or after heel-off)
 and the initial guess can move the optimum by tens of per cent. :func:`solve_jump` therefore
 solves every layout from several guesses (the controller-based simulation of the same robot,
-time-scaled), keeps the best feasible optimum and reports the spread. Work is spread over a
+time-scaled), keeps the best feasible optimum and reports the spread. With the stiffness free,
+each start of a link layout is a continuation in the stiffness: the optimum at the start's
+stiffness guess first, then the stiffness released from it. Started with the stiffness free,
+IPOPT found poor local optima: on the default robot the `toe` starts reached 0.25–0.41 m
+(0.5297 m without the link), the same starts through the fixed-stiffness optima 0.537–0.539 m,
+every one with the stiffness on its lower bound. Work is spread over a
 ``concurrent.futures`` executor (a process pool by default; pass your own, e.g. a Dask or Ray
 executor, to run elsewhere).
 """
@@ -19,6 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
+from jumpctl.ocp.mesh import KEEP_BASIN_IPOPT
 from jumpctl.ocp.replay import dynamics_gaps
 from jumpctl.ocp.solution import OcpSolution
 
@@ -141,7 +147,12 @@ def _solve_starts(
     if layout == "no_link":
         settings = replace(settings, stiffness_N_per_m=None, activation_time_s=None)
     arrays, th, tt = _guess_source(settings, leg) or _static_guess(leg, settings)
+    continuation = layout != "no_link" and settings.stiffness_N_per_m is None
     ocp = JumpOcp(leg, settings, compiled=compiled)
+    keep = None
+    if continuation:
+        keep_opts = (*settings.ipopt_options, *KEEP_BASIN_IPOPT.items())
+        keep = JumpOcp(leg, replace(settings, ipopt_options=keep_opts), compiled=compiled)
     lo, hi = settings.phase_duration_bounds_s
     out = []
     for scale, k_guess in starts:
@@ -154,16 +165,26 @@ def _solve_starts(
         flight_start = None
         if settings.flight != "none":  # the source's own flight from its take-off
             flight_start = tt
-        x0 = ocp.guess_from_trajectory(
-            arrays["t"],
-            arrays["q"],
-            arrays["v"],
-            arrays["tau"],
-            times,
-            stiffness=k_guess or 10000.0,
-            flight_start_s=flight_start,
-        )
-        out.append(ocp.solve(x0))
+        guess = (arrays["t"], arrays["q"], arrays["v"], arrays["tau"], times)
+        if not continuation:
+            x0 = ocp.guess_from_trajectory(
+                *guess, stiffness=k_guess or 10000.0, flight_start_s=flight_start
+            )
+            out.append((ocp.solve(x0), None))
+            continue
+        # a continuation in the stiffness: the optimum at the guessed stiffness first, then
+        # the stiffness released from there (the free problem's decision vector is the fixed
+        # one's with k in front), first in that optimum's basin, then, if that fails or ends
+        # lower, with IPOPT's own start, keeping the better
+        fixed = JumpOcp(leg, replace(settings, stiffness_N_per_m=k_guess), compiled=compiled)
+        at_k = fixed.solve(fixed.guess_from_trajectory(*guess, flight_start_s=flight_start))
+        x_k = np.concatenate([[k_guess], at_k.x])
+        sol = keep.solve(x_k)
+        if not sol.success or (at_k.success and sol.apex_m < at_k.apex_m):
+            retry = ocp.solve(x_k)
+            if retry.success and (not sol.success or retry.apex_m > sol.apex_m):
+                sol = retry
+        out.append((sol, at_k))
     return out
 
 
@@ -186,7 +207,8 @@ def solve_jump(
         time_scales: Time scalings of the simulated-jump guess.
         executor: A ``concurrent.futures`` executor; default a process pool of ``workers``.
         workers: Worker processes for the default pool (default: all cores).
-        stiffness_guesses: Initial stiffnesses tried when the stiffness is free [N/m].
+        stiffness_guesses: Stiffnesses the link layouts' starts are first solved at when the
+            stiffness is free, before it is released [N/m].
         max_dynamics_gap: A converged start counts only if re-integrating its intervals with
             Pinocchio moves no state by more than this (rad, rad/s mixed).
         compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
@@ -231,13 +253,14 @@ def solve_jump(
             done, best = 0, -math.inf
             for f in as_completed(futures):
                 done += 1
-                ok = [x.apex_m for x in f.result() if x.success]
+                ok = [x.apex_m for x, _ in f.result() if x.success]
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
                 progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
         sols: list = [None] * len(cands)
+        at_k: list = [None] * len(cands)
         for i, f in zip(order, futures, strict=True):
-            (sols[i],) = f.result()
+            ((sols[i], at_k[i]),) = f.result()
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
             executor.shutdown(wait=False, cancel_futures=True)  # workers die with us
@@ -257,8 +280,18 @@ def solve_jump(
             "jump_height_m": s.apex_m - standing,
             "stiffness_N_per_m": s.stiffness_N_per_m,
             "activation_time_s": s.activation_time_s,
+            # the continuation's first solve, at the guessed stiffness (free stiffness only)
+            "at_stiffness_guess": None
+            if a is None
+            else {
+                "status": a.status,
+                "success": a.success,
+                "iterations": a.iterations,
+                "solve_time_s": a.solve_time_s,
+                "jump_height_m": a.apex_m - standing,
+            },
         }
-        for c, s in zip(cands, sols, strict=True)
+        for c, s, a in zip(cands, sols, at_k, strict=True)
     ]
     # an optimum is only kept if its intervals agree with Pinocchio's integration
     gaps = [dynamics_gaps(leg, s) for s in sols]

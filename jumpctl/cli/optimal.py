@@ -125,16 +125,17 @@ def add_parsers(sub) -> None:
         type=finite,
         default=None,
         metavar="M",
-        help="weight of the torque-change penalty, metres of apex per (N m)^2 of torque change "
-        "between two nodes (default 1e-5; a modelling choice, see the README)",
+        help="weight of the torque-change penalty [m of apex], the torques counted in stall "
+        "torques (default 4e-3; a modelling choice, see the README)",
     )
     o.add_argument(
         "--torque-rate-penalty",
-        choices=("sum", "integral"),
-        default="sum",
-        help="the torque-change penalty: sum of squared changes between nodes (default; it "
-        "shrinks as the mesh is refined) or 1 ms x the integral of the squared torque rate "
-        "(the same on every mesh)",
+        choices=("phase", "integral", "sum"),
+        default="phase",
+        help="the torque-change penalty: the squared torque rate integrated over each phase's "
+        "normalised time (default; the same on every mesh, independent of the phase "
+        "durations), 1 ms x its integral over time (favours slow phases) or the sum of "
+        "squared changes between nodes (halves when every interval is split)",
     )
     o.add_argument(
         "--flight",

@@ -443,13 +443,14 @@ def test_summary_states_the_modelling_choices_and_the_planned_flight(leg, small_
     )
 
 
-@pytest.mark.parametrize("penalty", ["integral", "sum"])
+@pytest.mark.parametrize("penalty", ["phase", "integral", "sum"])
 def test_torque_rate_penalty_on_a_split_mesh(leg, penalty):
-    """The integral penalty is the same on a mesh with every interval split; the sum halves.
+    """The phase and integral penalties are the same on a mesh with every interval split.
 
     The split mesh holds the same plan (the same linear torque, the same take-off and apex
-    nodes), so with ``"integral"`` the whole objective (apex, torque rate, flight effort) is
-    unchanged; with ``"sum"`` its penalty term halves, which is why a refined optimum climbs.
+    nodes), so with ``"phase"`` and ``"integral"`` the whole objective (apex, torque rate,
+    flight effort) is unchanged; with ``"sum"`` its penalty term halves, which is why a
+    refined optimum climbed.
     """
     from dataclasses import replace
 
@@ -458,7 +459,7 @@ def test_torque_rate_penalty_on_a_split_mesh(leg, penalty):
     from jumpctl.ocp.multistart import _solve_starts
 
     s = JumpOcpSettings(layout="no_link", nodes=3, torque_rate_penalty=penalty)
-    (sol,) = _solve_starts(s, "no_link", ((1.0, None),))
+    ((sol, _),) = _solve_starts(s, "no_link", ((1.0, None),))
     assert sol.success
     split = _split(sol, np.ones(sol.n_intervals, bool))
     fine = JumpOcp(leg, replace(s, mesh=split[0]))
@@ -470,10 +471,12 @@ def test_torque_rate_penalty_on_a_split_mesh(leg, penalty):
 
     f_c, f_f = objective(coarse, sol.x), objective(fine, x_fine)
     assert float(fine.apex_fn(x_fine)) == pytest.approx(sol.apex_m, abs=1e-12)
-    dtau = np.diff(sol.tau, axis=0)
+    dtau = np.diff(sol.tau, axis=0) / np.array(
+        [a.stall_torque_Nm for a in s.actuators.joints.values()]
+    )
     penalty_sum = s.torque_rate_weight * float((dtau**2).sum())
     assert penalty_sum > 1e-5  # what halving would move: far above the rounding below
-    if penalty == "integral":
+    if penalty in ("phase", "integral"):
         assert abs(f_f - f_c) < 1e-8  # rounding of the graded flight mesh's interval times
     else:  # the fine mesh's penalty is half the coarse one's
         assert f_f - f_c == pytest.approx(-0.5 * penalty_sum, rel=1e-6)

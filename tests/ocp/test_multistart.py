@@ -159,3 +159,31 @@ def test_the_multistart_flags_choose_the_starts(tmp_path):
         ("flat", 0.9, 5000.0),
         ("flat", 1.1, 5000.0),
     ]
+
+
+@pytest.mark.slow
+def test_free_stiffness_starts_are_continued_from_the_guessed_stiffness():
+    """A free-stiffness start is solved at its guessed stiffness first, then released.
+
+    The released optimum is never below the fixed one (that is a feasible point of the free
+    problem); the table keeps both. Started with the stiffness free, the default robot's
+    ``toe`` starts reached 0.25–0.41 m, through the fixed-stiffness optima 0.537–0.539 m.
+    """
+    base = JumpOcpSettings(nodes=12)
+    sol, table = solve_jump(
+        base, ("toe",), time_scales=(1.0,), stiffness_guesses=(3000.0,),
+        executor=SerialExecutor(),
+    )  # fmt: skip
+    (row,) = table
+    first = row["at_stiffness_guess"]
+    assert first is not None and first["success"], first
+    assert row["success"] and row["jump_height_m"] >= first["jump_height_m"] - 1e-6
+    lo, hi = base.stiffness_bounds_N_per_m
+    assert lo <= sol.stiffness_N_per_m <= hi
+    # a start without a free stiffness has no such first solve
+    _, fixed = solve_jump(
+        JumpOcpSettings(nodes=12, stiffness_N_per_m=3000.0), ("toe",),
+        time_scales=(1.0,), executor=SerialExecutor(),
+    )  # fmt: skip
+    assert fixed[0]["at_stiffness_guess"] is None
+    assert fixed[0]["jump_height_m"] == pytest.approx(first["jump_height_m"], abs=1e-9)
