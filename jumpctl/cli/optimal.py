@@ -126,7 +126,7 @@ def add_parsers(sub) -> None:
         default=None,
         metavar="M",
         help="weight of the torque-change penalty [m of apex], the torques counted in stall "
-        "torques (default 4e-3; a modelling choice, see the README)",
+        "torques (default 4e-4; a modelling choice, see the README)",
     )
     o.add_argument(
         "--torque-rate-penalty",

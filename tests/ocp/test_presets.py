@@ -62,7 +62,7 @@ def test_a_custom_robot_urdf_is_labelled_a_robot(tmp_path):
 
 def test_torque_rate_weight_reaches_the_settings_and_a_bad_one_exits_2(tmp_path, capsys):
     assert jump_setup("robot", torque_rate_weight=0.3).settings.torque_rate_weight == 0.3
-    assert jump_setup("robot").settings.torque_rate_weight == 4e-3
+    assert jump_setup("robot").settings.torque_rate_weight == 4e-4
     out = tmp_path / "o"
     for value in ("-1", "nan", "inf"):
         assert main(["solve", "--torque-rate-weight", value, "--out", str(out)]) == 2
