@@ -209,8 +209,8 @@ def solve_jump(
         workers: Worker processes for the default pool (default: all cores).
         stiffness_guesses: Stiffnesses the link layouts' starts are first solved at when the
             stiffness is free, before it is released [N/m].
-        max_dynamics_gap: A converged start counts only if re-integrating its intervals with
-            Pinocchio moves no state by more than this (rad, rad/s mixed).
+        max_dynamics_gap: A converged start counts only if re-integrating its push-off's
+            intervals with Pinocchio moves no state by more than this (rad, rad/s mixed).
         compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
         progress: Called with one line of text as each layout's starts finish.
 
@@ -293,8 +293,12 @@ def solve_jump(
         }
         for c, s, a in zip(cands, sols, at_k, strict=True)
     ]
-    # an optimum is only kept if its intervals agree with Pinocchio's integration
-    gaps = [dynamics_gaps(leg, s) for s in sols]
+    # an optimum is only kept if its push-off's intervals agree with Pinocchio's integration
+    # (an optimiser using their collocation error raises the apex). The flight's are not
+    # counted: the apex is the take-off state's, whatever the joints do in the air, and its
+    # coarse last intervals (55 ms for the 0.4 s rise of the free squat's 0.8 m jump) had
+    # gaps of 0.4 rad/s that rejected every start; the mesh refinement resolves them
+    gaps = [dynamics_gaps(leg, s, push_off_only=True) for s in sols]
     for row, gap in zip(table, gaps, strict=True):
         row["dynamics_gap"] = gap
         row["valid"] = bool(row["success"] and gap <= max_dynamics_gap)

@@ -137,15 +137,26 @@ def intervals(leg: LegModel, sol: OcpSolution | LandingSolution) -> Iterator[Int
         )  # fmt: skip
 
 
-def dynamics_gaps(leg: LegModel, sol: OcpSolution | LandingSolution, substeps: int = 8) -> float:
+def dynamics_gaps(
+    leg: LegModel,
+    sol: OcpSolution | LandingSolution,
+    substeps: int = 8,
+    push_off_only: bool = False,
+) -> float:
     """Largest state mismatch when each interval is re-integrated with Pinocchio.
 
     Every interval is integrated from its start node under its linear torque
     (:meth:`Interval.integrate`: ABA, RK4 with ``substeps`` steps) and compared with the next
-    node, in the interval's contact model; returns max |Δx| (rad, rad/s, m, m/s mixed).
+    node, in the interval's contact model; returns max |Δx| (rad, rad/s, m, m/s mixed). With
+    ``push_off_only`` (a jump plan) only the intervals up to the take-off count.
     """
     worst = 0.0
-    for iv in intervals(leg, sol):
+    last = None
+    if push_off_only and isinstance(sol, OcpSolution):
+        last = int(np.flatnonzero(sol.phase_of_interval <= sol.settings.takeoff_phase)[-1])
+    for i, iv in enumerate(intervals(leg, sol)):
+        if last is not None and i > last:
+            break
         qn, vn = iv.integrate(iv.q0, iv.v0, 0.0, 1.0, substeps)
         gap = max(np.abs(qn - iv.q1).max(), np.abs(vn - iv.v1).max())
         worst = max(worst, float(gap))

@@ -128,8 +128,8 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(defaul
 
     v = validate(load_recording(default_solve_dir)).record
     tracked, opened = v["modes"]["tracked"], v["modes"]["open"]
-    assert abs(tracked["difference"]["jump_height_relative"]) < 0.03  # measured -0.96 %
-    assert tracked["mujoco"]["toe_slip_m"] < 1e-3  # measured 0.87 mm
+    assert abs(tracked["difference"]["jump_height_relative"]) < 0.03  # measured -2.05 %
+    assert tracked["mujoco"]["toe_slip_m"] < 1e-3  # measured 0.98 mm
     cond = opened["conditioning"]
     if abs(opened["difference"]["jump_height_relative"]) > 0.03:
         # measured on the 0.66 s optimum: -43.7 % open-loop; 1.7 % per 0.1 mrad, growth 465x
@@ -143,11 +143,10 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(defaul
 @pytest.mark.xfail(
     strict=True,
     reason="measured on today's default optimum (flight to the apex planned, linear torque, "
-    "converged mesh; 0.289 s of stance, 0.235 s of it on the toe): MuJoCo open-loop -0.0699 m "
-    "against the project's replay 0.5472 m (it departs from the recording by 1 deg at 0.141 s "
-    "and falls off its toe, -112.8 %), toe slip 0.76 mm; ill-conditioned open-loop: 0.1 mrad of "
-    "start error grows 276x by the recorded take-off (the chapter's controller jump: 4.9x); "
-    "tracked it is -1.76 % with 0.62 mm slip",
+    "converged mesh; 0.279 s of stance, 0.240 s of it on the toe): MuJoCo open-loop -0.0700 m "
+    "against the project's replay 0.5474 m (it falls off its toe, -112.8 %), toe slip 0.96 mm; "
+    "ill-conditioned open-loop: 0.1 mrad of start error grows 128x by the recorded take-off "
+    "(the chapter's controller jump: 4.9x); tracked it is -2.05 % with 0.98 mm slip",
 )
 def test_default_optimum_open_loop_jumps_like_the_project_replay(default_solve_dir):
     from jumpctl.model.leg import LegModel
