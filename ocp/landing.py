@@ -88,6 +88,10 @@ class LandingSettings:
         nodes: Intervals of the flight, toe-pivot and flat-foot phases.
         actuators: Motors and gears.
         friction_coefficient: μ (ground and impulses).
+        friction_margin: The plan keeps |Fx| ≤ μ (1 − margin) Fz and the touchdown impulse
+            inside the same cone, the jump's 3 % (``JumpOcpSettings.friction_margin``): planned
+            on the cone's edge, the replay of the landing from the default jump reached
+            |Fx|/Fz 0.808 (μ = 0.8).
         objective: ``"peak_force"`` or ``"effort"``.
         impact_duration_s: A rigid impact is rated as its impulse spread over this time [s]
             (the peak-force objective counts Λ/Δt of both impacts; without it the optimiser
@@ -113,6 +117,7 @@ class LandingSettings:
     nodes: tuple[int, int, int] = (12, 8, 40)
     actuators: ActuatorSet = field(default_factory=default_actuators)
     friction_coefficient: float = 0.8
+    friction_margin: float = 0.03
     objective: str = "peak_force"
     impact_duration_s: float = 0.01
     effort_weight: float = 1e-3
@@ -132,6 +137,8 @@ class LandingSettings:
             raise ParameterError("nodes", self.nodes, "need three integers >= 2")
         if not (math.isfinite(self.friction_coefficient) and self.friction_coefficient > 0):
             raise ParameterError("friction_coefficient", self.friction_coefficient, "must be > 0")
+        if not (math.isfinite(self.friction_margin) and 0 <= self.friction_margin < 0.5):
+            raise ParameterError("friction_margin", self.friction_margin, "must be in [0, 0.5)")
         if not (math.isfinite(self.impact_duration_s) and self.impact_duration_s > 0):
             raise ParameterError("impact_duration_s", self.impact_duration_s, "must be > 0 [s]")
         for name in ("effort_weight", "torque_rate_weight"):
@@ -185,7 +192,7 @@ class LandingOcp:
         touchdown, heel, _, _ = impact_functions(self.lib)
         transitions = (
             FixedStart(np.concatenate([self.q0, self.v0])),
-            ToeTouchdown(touchdown, s.friction_coefficient),
+            ToeTouchdown(touchdown, s.friction_coefficient * (1.0 - s.friction_margin)),
             HeelStrike(heel),
         )
         return [
@@ -200,7 +207,7 @@ class LandingOcp:
         _, _, heel_z, effort = impact_functions(lib)
         lines = actuator_lines(s.actuators)
         span = -float(leg.heel_in_foot[0])
-        mu = s.friction_coefficient
+        mu = s.friction_coefficient * (1.0 - s.friction_margin)
         F_peak = ca.MX.sym("F_peak")
         self.i_peak = nlp.add_w(F_peak, 0.0, np.inf)
         self.phases = []
