@@ -89,7 +89,9 @@ def test_stiff_human_link_stays_taut_between_nodes():
     """A stiff link must not go slack between nodes (mid-interval taut check).
 
     The stiffness is fixed at 300 kN/m: left free, the optimum with the planned flight chose
-    52.5 kN/m, which no longer tests a stiff link.
+    52.5 kN/m, which no longer tests a stiff link. 20 intervals per phase: with the 4e-4 m
+    torque-change weight the 10-interval optimum used its collocation error (dynamics gap
+    0.68, apex 1.0901 m; 15 intervals: 0.070, 1.0847 m; 20: 0.0016, 1.0790 m).
     """
     from jumpctl.model.human import HumanSubject, human_actuators
     from jumpctl.model.leg import LegModel
@@ -99,7 +101,7 @@ def test_stiff_human_link_stays_taut_between_nodes():
     urdf = str(human_leg(subj).urdf_path)
     base = JumpOcpSettings(
         layout="toe",
-        nodes=10,
+        nodes=20,
         actuators=human_actuators(subj),
         urdf_path=urdf,
         stiffness_N_per_m=3e5,
