@@ -118,7 +118,9 @@ def test_ctrl_c_during_the_landing_solve_is_130_and_one_line(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    _, err = proc.communicate(timeout=60)
+    # the chapter's jump is simulated and the landing's derivative blocks compiled before the
+    # interrupt (a cold cache beside other jobs took over 60 s): the limit is not the point
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     ours = [line for line in err.splitlines() if line.startswith("jumpctl")]
     assert "Traceback" not in err and ours == ["jumpctl: interrupted; nothing was written"], err
