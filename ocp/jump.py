@@ -538,7 +538,11 @@ class JumpOcp:
             Xp, Up, (wr, L, Tn, com, vcom) = tr.path_points(nlp, lib, ph, k, L0)
             fx, fz, my = wr[0, :], wr[1, :], wr[2, :]
             ground = contact_rows(fx, fz, mu)
-            heel_off = c == Contact.FLAT_FOOT and programme[p + 1][1].contact == Contact.TOE_PIVOT
+            heel_off = (
+                c == Contact.FLAT_FOOT
+                and p + 1 < len(programme)
+                and programme[p + 1][1].contact == Contact.TOE_PIVOT
+            )
             if c == Contact.FLAT_FOOT:  # centre of pressure inside the foot, with a margin
                 cop = ca.vertcat(*cop_rows(my, fz, span, s.cop_margin_m))
                 if heel_off:
@@ -611,9 +615,7 @@ class JumpOcp:
 
     def _torque_rate(self, nlp: NlpBuilder, ph: PhaseVars):
         """The phase's torque-change penalty (see ``JumpOcpSettings.torque_rate_penalty``)."""
-        stall = [
-            a.stall_torque_Nm if a is not None else 0.0 for a in self.s.actuators.joints.values()
-        ]
+        stall = self.s.actuators.stall_torques_Nm
         per_stall = ca.DM([1.0 / c if c > 0 else 0.0 for c in stall])
         dU = (ph.U[:, 1:] - ph.U[:, :-1]) * ca.repmat(per_stall, 1, ph.N)
         if self.s.torque_rate_penalty == "sum":

@@ -217,9 +217,8 @@ def _torque_steps(sol: OcpSolution) -> np.ndarray:
     (|Δτ_i − Δτ_{i−1}|, the error of a linear torque is of that order), the largest over the
     joints, assigned to both intervals of the node.
     """
-    cap = np.array(
-        [a.stall_torque_Nm if a else 1.0 for a in sol.settings.actuators.joints.values()]
-    )
+    stall = sol.settings.actuators.stall_torques_Nm
+    cap = np.where(stall > 0, stall, 1.0)
     d = (np.abs(np.diff(sol.tau, n=2, axis=0)) / cap).max(axis=1)
     steps = np.zeros(sol.n_intervals)
     steps[1:] = d

@@ -140,7 +140,9 @@ def _solve_starts(
 ):
     """Build one layout's NLP once and solve it from each (time scale, stiffness guess).
 
-    Runs in a worker process.
+    Runs in a worker process. Returns one (solution, first solve) pair per start: the first
+    solve is the continuation's optimum at the guessed stiffness (a link layout with the
+    stiffness free), None otherwise.
     """
     leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
     settings = replace(base, layout=layout)

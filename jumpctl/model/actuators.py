@@ -445,6 +445,13 @@ class ActuatorSet:
         """Boolean mask over (ankle, knee, hip): True where a motor is fitted."""
         return np.array([self.joints[n] is not None for n in self.names])
 
+    @property
+    def stall_torques_Nm(self) -> np.ndarray:
+        """Stall torque of (ankle, knee, hip) [N·m], 0 where no motor is fitted."""
+        return np.array(
+            [0.0 if self.joints[n] is None else self.joints[n].stall_torque_Nm for n in self.names]
+        )
+
     def armature(self) -> dict[str, float]:
         """Reflected rotor inertia per joint name [kg·m²]."""
         return {n: a.reflected_inertia_kg_m2 for n, a in self.joints.items() if a is not None}

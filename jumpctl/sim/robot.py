@@ -442,7 +442,7 @@ def _run(
     """One simulation on the hybrid loop; returns (log, events, diagnostics)."""
     q = squat_posture(leg, cfg.squat) if q_start is None else np.asarray(q_start, float).copy()
     if controller is None:
-        stall = [a.stall_torque_Nm if a is not None else 0.0 for a in cfg.actuators.joints.values()]
+        stall = cfg.actuators.stall_torques_Nm.tolist()
         controller = SquatJumpController(
             leg,
             cfg.actuators.actuated_mask,

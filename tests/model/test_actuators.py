@@ -57,6 +57,8 @@ def test_joint_without_motor_and_bad_values():
     assert list(s.actuated_mask) == [False, True, True]
     lo, hi = s.torque_limits(np.zeros(3))
     assert lo[0] == hi[0] == 0.0
+    # the stall torques are the torque limits at rest, 0 without a motor
+    assert np.array_equal(s.stall_torques_Nm, hi)
     with pytest.raises(ParameterError, match="torque_limit_Nm"):
         default_actuators(torque_limit_Nm=-1.0)
     with pytest.raises(ParameterError, match="gear_efficiency"):

@@ -62,6 +62,9 @@ def test_landing_start_rejects_a_jump_without_touchdown():
         LandingSettings(cop_margin_m=-0.01)
     with pytest.raises(ParameterError, match="max_interval_s"):
         LandingSettings(max_interval_s=0.0)
+    for bad in (-0.01, 0.5, float("nan")):
+        with pytest.raises(ParameterError, match="friction_margin"):
+            LandingSettings(friction_margin=bad)
 
 
 def test_landing_derivatives_equal_casadis(leg, rng):
