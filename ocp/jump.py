@@ -168,10 +168,12 @@ class JumpOcpSettings:
             but in the ``no_link`` layout phases 2 and 3 are the same contact, so their split
             is arbitrary and the bound costs nothing; in ``toe`` it means the link acts for at
             least 10 ms.
-        max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s]; None (default): no
-            bound. The bound (0.05 until 0.1) stood for "a body attitude the landing can
-            handle"; with the flight phase the landing is checked from the plan's own apex
-            instead (``jumpctl land --from``), see ``flight``.
+        max_angular_momentum: Bound on |L_COM| at take-off [kg·m²/s] (default 0.05); None: no
+            bound. It stands for "a body attitude the landing can handle": planned to the
+            apex without it, the robot's optimum took off with −0.35 kg·m²/s and
+            ``jumpctl land --from`` found no landing (README, "What each modelling choice
+            costs"). For a human (about 17 times the robot's mass) the same number is a far
+            tighter bound on the rotation.
         trunk_pitch_range_rad: (min, max) trunk pitch in the world during push-off [rad]; keeps
             the optimiser from a jack-knife trunk swing, which is not the jump this robot does.
         allow_countermovement: If False (a squat jump) the COM may not move down in stance.

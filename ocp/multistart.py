@@ -8,7 +8,11 @@ each start of a link layout is a continuation in the stiffness: the optimum at t
 stiffness guess first, then the stiffness released from it. Started with the stiffness free,
 IPOPT found poor local optima: on the default robot the `toe` starts reached 0.25–0.41 m
 (0.5297 m without the link), the same starts through the fixed-stiffness optima 0.537–0.539 m,
-every one with the stiffness on its lower bound. Work is spread over a
+every one with the stiffness on its lower bound. Where the robot's controller cannot jump the
+model (a human, a 3 N·m ankle), the guess is the squat at rest; a no-link start from it is solved
+directly and also without the flight first, then with the flight from that optimum, and the
+better valid one is kept (from the squat alone IPOPT ended on tiptoe: human 0.07–0.08 m against
+0.22–0.23 m through the take-off-only optimum). Work is spread over a
 ``concurrent.futures`` executor (a process pool by default; pass your own, e.g. a Dask or Ray
 executor, to run elsewhere).
 """
@@ -137,6 +141,7 @@ def _solve_starts(
     layout: str,
     starts: tuple[tuple[float, float | None], ...],
     compiled: bool = False,
+    max_dynamics_gap: float = 0.1,
 ):
     """Build one layout's NLP once and solve it from each (time scale, stiffness guess).
 
@@ -148,9 +153,17 @@ def _solve_starts(
     settings = replace(base, layout=layout)
     if layout == "no_link":
         settings = replace(settings, stiffness_N_per_m=None, activation_time_s=None)
-    arrays, th, tt = _guess_source(settings, leg) or _static_guess(leg, settings)
+    source = _guess_source(settings, leg)
+    arrays, th, tt = source or _static_guess(leg, settings)
     continuation = layout != "no_link" and settings.stiffness_N_per_m is None
     ocp = JumpOcp(leg, settings, compiled=compiled)
+    # a static first guess has no take-off: its flight is 20 ms at rest, and from it IPOPT
+    # ended on tiptoe (human, no link: 0.07-0.10 m from 6 such starts). Such a start is also
+    # solved without the flight first (the take-off state's ballistic apex), then with the
+    # flight from that optimum (0.222-0.233 m from 5 time scales), and the better kept
+    takeoff_first = None
+    if layout == "no_link" and source is None and settings.flight != "none":
+        takeoff_first = JumpOcp(leg, replace(settings, flight="none"), compiled=compiled)
     keep = None
     if continuation:
         keep_opts = (*settings.ipopt_options, *KEEP_BASIN_IPOPT.items())
@@ -172,7 +185,19 @@ def _solve_starts(
             x0 = ocp.guess_from_trajectory(
                 *guess, stiffness=k_guess or 10000.0, flight_start_s=flight_start
             )
-            out.append((ocp.solve(x0), None))
+            direct = ocp.solve(x0)
+            if takeoff_first is None:
+                out.append((direct, None, None))
+                continue
+            first = takeoff_first.solve(takeoff_first.guess_from_trajectory(*guess))
+            then = ocp.solve(_seed(ocp, first))
+            kept = max(
+                (direct, then),
+                key=lambda x: (_valid(leg, x, max_dynamics_gap), x.success, x.apex_m),
+            )
+            out.append(
+                (kept, None, {"direct": direct, "without_flight": first, "then_flight": then})
+            )
             continue
         # a continuation in the stiffness: the optimum at the guessed stiffness first, then
         # the stiffness released from there (the free problem's decision vector is the fixed
@@ -186,8 +211,21 @@ def _solve_starts(
             retry = ocp.solve(x_k)
             if retry.success and (not sol.success or retry.apex_m > sol.apex_m):
                 sol = retry
-        out.append((sol, at_k))
+        out.append((sol, at_k, None))
     return out
+
+
+def _valid(leg: LegModel, sol: OcpSolution, max_dynamics_gap: float) -> bool:
+    """Converged, and its push-off agrees with Pinocchio's integration (see solve_jump)."""
+    return sol.success and dynamics_gaps(leg, sol, push_off_only=True) <= max_dynamics_gap
+
+
+def _seed(ocp: JumpOcp, sol: OcpSolution) -> np.ndarray:
+    """``ocp``'s decision vector interpolated from another problem's solution ``sol``."""
+    push = sol.durations_s[: sol.settings.takeoff_phase + 1]
+    return ocp.guess_from_trajectory(
+        sol.t, sol.q6, sol.v6, sol.tau, list(push), flight_start_s=float(sum(push))
+    )
 
 
 def solve_jump(
@@ -249,20 +287,22 @@ def solve_jump(
         executor = process_pool(min(n, len(tasks)))  # workers die with this process
     try:
         futures = [
-            executor.submit(_solve_starts, base, lay, starts, compiled) for lay, starts in tasks
+            executor.submit(_solve_starts, base, lay, starts, compiled, max_dynamics_gap)
+            for lay, starts in tasks
         ]
         if progress is not None:
             done, best = 0, -math.inf
             for f in as_completed(futures):
                 done += 1
-                ok = [x.apex_m for x, _ in f.result() if x.success]
+                ok = [x.apex_m for x, _, _ in f.result() if x.success]
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
                 progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
         sols: list = [None] * len(cands)
         at_k: list = [None] * len(cands)
+        no_flight: list = [None] * len(cands)
         for i, f in zip(order, futures, strict=True):
-            ((sols[i], at_k[i]),) = f.result()
+            ((sols[i], at_k[i], no_flight[i]),) = f.result()
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
             executor.shutdown(wait=False, cancel_futures=True)  # workers die with us
@@ -292,8 +332,22 @@ def solve_jump(
                 "solve_time_s": a.solve_time_s,
                 "jump_height_m": a.apex_m - standing,
             },
+            # a no-link start from a static guess: solved directly, and without the flight
+            # first, then with it from there (the better is the row's)
+            "static_start": None
+            if r is None
+            else {
+                key: {
+                    "status": x.status,
+                    "success": x.success,
+                    "iterations": x.iterations,
+                    "solve_time_s": x.solve_time_s,
+                    "jump_height_m": x.apex_m - standing,
+                }
+                for key, x in r.items()
+            },
         }
-        for c, s, a in zip(cands, sols, at_k, strict=True)
+        for c, s, a, r in zip(cands, sols, at_k, no_flight, strict=True)
     ]
     # an optimum is only kept if its push-off's intervals agree with Pinocchio's integration
     # (an optimiser using their collocation error raises the apex). The flight's are not

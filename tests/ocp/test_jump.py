@@ -464,7 +464,7 @@ def test_torque_rate_penalty_on_a_split_mesh(leg, penalty):
     from jumpctl.ocp.multistart import _solve_starts
 
     s = JumpOcpSettings(layout="no_link", nodes=3, torque_rate_penalty=penalty)
-    ((sol, _),) = _solve_starts(s, "no_link", ((1.0, None),))
+    ((sol, _, _),) = _solve_starts(s, "no_link", ((1.0, None),))
     assert sol.success
     split = _split(sol, np.ones(sol.n_intervals, bool))
     fine = JumpOcp(leg, replace(s, mesh=split[0]))

@@ -68,7 +68,7 @@ def test_human_optimum_is_replayed_within_3_percent():
     urdf = str(human_leg(subj).urdf_path)
     # 12 intervals per phase: at 8 the optimiser stretches the last phase to its 0.4 s bound
     # with 50 ms intervals and exploits their collocation error (measured dynamics gap 8.6; the
-    # multistart rejects it, > 0.1); at 12 the gap is 0.002, plan 0.1452 m, replay 0.1463 m
+    # multistart rejects it, > 0.1); at 12 the gap is 0.07, plan 0.2301 m, replay 0.2297 m
     base = JumpOcpSettings(
         layout="no_link", nodes=12, actuators=human_actuators(subj), urdf_path=urdf
     )
@@ -77,7 +77,16 @@ def test_human_optimum_is_replayed_within_3_percent():
     leg = LegModel(urdf)
     h_opt = sol.apex_m - leg.standing_com_height_m
     h_rep = replay(leg, sol).summary["jump_height_m"]
-    assert h_opt > 0.05
+    # the robot's controller cannot jump the human, so the start is a static squat; solved
+    # directly from it IPOPT ends on tiptoe (0.0798 m here; 0.1452 m before the flight was
+    # planned), through the optimum without the flight at 0.2301 m
+    static = table[0]["static_start"]
+    assert set(static) == {"direct", "without_flight", "then_flight"}
+    assert static["direct"]["jump_height_m"] < 0.1
+    assert h_opt > 0.2
+    assert h_opt == pytest.approx(
+        max(v["jump_height_m"] for k, v in static.items() if k != "without_flight")
+    )
     assert abs(h_rep - h_opt) / h_opt < 0.03
     # the joint torques respect the subject's peak torques
     caps = [a.stall_torque_Nm for a in base.actuators.joints.values()]
