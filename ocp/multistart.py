@@ -224,7 +224,13 @@ def _seed(ocp: JumpOcp, sol: OcpSolution) -> np.ndarray:
     """``ocp``'s decision vector interpolated from another problem's solution ``sol``."""
     push = sol.durations_s[: sol.settings.takeoff_phase + 1]
     return ocp.guess_from_trajectory(
-        sol.t, sol.q6, sol.v6, sol.tau, list(push), flight_start_s=float(sum(push))
+        sol.t,
+        sol.q6,
+        sol.v6,
+        sol.tau,
+        list(push),
+        stiffness=sol.stiffness_N_per_m,
+        flight_start_s=float(sum(push)),
     )
 
 

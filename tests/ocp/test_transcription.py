@@ -114,38 +114,38 @@ def test_collocation_residuals_vanish_at_pinocchio_accelerations(leg, contact, r
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured with the heel-off row and the 4e-4 m phase penalty: from this guess the "
-    "two transcriptions end in different local optima, collocation 0.43677 m (flat-foot phases "
-    "0.158 / 0.010 s, k 10.6 kN/m), shooting 0.44910 m (0.097 / 0.013 s, k on its 60 kN/m "
-    "bound); with the 4e-3 m weight 0.43542 / 0.44417 m; with the stiffness fixed at 10 kN/m "
-    "0.41724 / 0.44394 m (shooting's flat phase on the 0.4 s bound); no_link 0.52272 / 0.52359 "
-    "m but shooting's dynamics gap 0.29. Each transcription's equations are checked against "
-    "Pinocchio above and in tests/ocp/test_jump.py",
-)
 def test_transcriptions_reach_the_same_optimum(leg):
     """Collocation on inverse dynamics and RK4 shooting on forward dynamics: one optimum.
 
-    At the default 15 intervals per phase both discretisation errors are small (at 8 the two
-    differ by 0.5 %, the difference of their truncation errors). The push-off only
-    (``flight="none"``: 0.44376 / 0.44379 m): with the flight planned the two end in different
-    local optima from this guess, collocation with its flat-foot phase on the 0.4 s bound
-    (0.4565 m), shooting at 0.032 s (0.4500 m; also with 4 RK4 steps per interval), so they
-    cannot be compared there. The flight is checked against Pinocchio in
-    ``tests/ocp/test_jump.py``.
+    The problem is multi-modal, so each transcription is started from the other's optimum:
+    started from one shared guess the two end in different local optima (collocation
+    0.43677 m, flat-foot phases 0.158 / 0.010 s, k 10.6 kN/m; shooting 0.44910 m, 0.097 /
+    0.013 s, k on its 60 kN/m bound; measured with the heel-off row and the 4e-4 m phase
+    penalty). From shooting's optimum collocation finds the same one, 0.44900 m (−0.02 %, the
+    difference of their truncation errors at 15 intervals per phase), and shooting from that
+    returns to its own (0.44910 m). The push-off only (``flight="none"``); the flight is
+    checked against Pinocchio in ``tests/ocp/test_jump.py``.
     """
+    from jumpctl.ocp.multistart import _seed
+
     from jumpctl.sim.robot import SimulationConfig, simulate
 
     sim = simulate(SimulationConfig(link=None), leg)
     s, a = sim.summary, sim.arrays
     times = initial_guess_times("flat", s["heel_off_time_s"], s["takeoff_time_s"], 1.0)
-    apex = []
-    for tr in ("collocation", "shooting"):
-        settings = JumpOcpSettings(layout="flat", nodes=15, transcription=tr, flight="none")
-        ocp = JumpOcp(leg, settings)
-        sol = ocp.solve(ocp.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times, 1e4))
-        assert sol.success, (tr, sol.status)
+    ocps = {
+        tr: JumpOcp(leg, JumpOcpSettings(layout="flat", nodes=15, transcription=tr, flight="none"))
+        for tr in ("collocation", "shooting")
+    }
+    shoot = ocps["shooting"]
+    first = shoot.solve(shoot.guess_from_trajectory(a["t"], a["q"], a["v"], a["tau"], times, 1e4))
+    col = ocps["collocation"].solve(_seed(ocps["collocation"], first))
+    back = shoot.solve(_seed(shoot, col))
+    for sol in (first, col, back):
+        assert sol.success, sol.status
         assert dynamics_gaps(leg, sol) < 2e-2
-        apex.append(sol.apex_m - leg.standing_com_height_m)
-    assert apex[0] == pytest.approx(apex[1], rel=1e-3)
+    h = [x.apex_m - leg.standing_com_height_m for x in (first, col, back)]
+    assert h[1] == pytest.approx(h[0], rel=1e-3)
+    assert h[2] == pytest.approx(h[0], rel=1e-5)
+    np.testing.assert_allclose(col.durations_s, first.durations_s, atol=3e-3)
+    assert col.stiffness_N_per_m == pytest.approx(first.stiffness_N_per_m, rel=0.01)
