@@ -33,6 +33,7 @@ __all__ = [
     "positive_work_J",
     "quadratic",
     "replay_checks",
+    "landing_replay_problems",
     "violation_text",
 ]
 
@@ -231,3 +232,24 @@ def violation_text(checks: dict, mu: float) -> str:
         if np.radians(deg) > tol["joint_rad"]:
             parts.append(f"the {j} limit ({deg:.2f} deg past)")
     return "; ".join(parts)
+
+
+def landing_replay_problems(replay: dict) -> list[str]:
+    """What went wrong in a landing's replay (``summary["landing"]["replay"]``), one phrase each.
+
+    Empty for a landing that comes to rest without bouncing, inside the friction cone and the
+    joint limits (the joint tolerance of :data:`TOLERANCES`).
+    """
+    out = []
+    if not replay["came_to_rest"]:
+        out.append(f"did not come to rest (it ends at {replay['end']})")
+    if replay["bounces"]:
+        out.append(f"left the ground {replay['bounces']} times after the touchdown")
+    if replay["friction_cone_violated"]:
+        out.append(
+            f"left the friction cone (|Fx|/Fz up to {replay['max_friction_ratio']:.2f} > mu "
+            f"{replay['friction_coefficient']:g})"
+        )
+    if np.radians(-replay["min_joint_limit_margin_deg"]) > TOLERANCES["joint_rad"]:
+        out.append(f"passed a joint limit by {-replay['min_joint_limit_margin_deg']:.2f} deg")
+    return out

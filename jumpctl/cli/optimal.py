@@ -441,6 +441,7 @@ def _solve(a: argparse.Namespace) -> int:
 
 def _land(a: argparse.Namespace) -> int:
     from jumpctl.io.results import load_result, write_npz_atomic
+    from jumpctl.ocp.checks import landing_replay_problems
     from jumpctl.ocp.landing import land_jump, solution_arrays
     from jumpctl.ocp.presets import landing_setup
 
@@ -490,6 +491,9 @@ def _land(a: argparse.Namespace) -> int:
         + (f" at {r['rest_time_s']:.3f} s" if r["rest_time_s"] is not None else "")
         + f"; {sol.status} in {sol.iterations} iterations -> {a.final_out}"
     )
+    problems = landing_replay_problems(r)
+    if problems:
+        print(f"jumpctl: warning: the landing's replay {'; '.join(problems)}", file=sys.stderr)
     return 0
 
 

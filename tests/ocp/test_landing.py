@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import casadi as ca
 import numpy as np
@@ -137,17 +138,54 @@ def test_optimal_landing_replay_keeps_the_friction_cone(landed):
 
 
 @pytest.mark.slow
-def test_cli_land_writes_a_viewable_result(tmp_path):
+def test_cli_land_writes_a_viewable_result(tmp_path, capsys):
     src = tmp_path / "jump"
     assert main(["simulate", "--out", str(src)]) == 0
     out = tmp_path / "land"
     assert main(["land", "--from", str(src), "--out", str(out)]) == 0
     summary, arrays = load_result(out)
     assert summary["landing"]["replay"]["end"] == "rest"
+    # measured: the one warning is the ankle 0.106 deg past its limit in the air before the
+    # touchdown (the tracking error at the limit; tolerance 0.1 deg)
+    err = capsys.readouterr().err
+    for line in err.splitlines():
+        m = re.fullmatch(
+            r"jumpctl: warning: the landing's replay passed a joint limit by (\S+) deg", line
+        )
+        assert m is not None and float(m.group(1)) < 0.2, line
     assert (out / "landing_solution.npz").is_file()
     with np.load(out / "landing_solution.npz", allow_pickle=False) as z:
         assert z["q"].shape[1] == 6
     assert json.loads((out / "summary.json").read_text())["landing"]["solver"]["optimal"]
+
+
+def test_landing_replay_problems_name_each_failure():
+    """The CLI's warning line: measured on a human no-link landing whose replay fell."""
+    from jumpctl.ocp.checks import landing_replay_problems
+
+    good = {
+        "came_to_rest": True,
+        "end": "rest",
+        "bounces": 0,
+        "friction_cone_violated": False,
+        "max_friction_ratio": 0.385,
+        "friction_coefficient": 0.8,
+        "min_joint_limit_margin_deg": 2.0,
+    }
+    assert landing_replay_problems(good) == []
+    assert landing_replay_problems({**good, "min_joint_limit_margin_deg": -0.001}) == []
+    fell = {
+        **good,
+        "came_to_rest": False,
+        "end": "max_time",
+        "bounces": 146,
+        "friction_cone_violated": True,
+        "max_friction_ratio": 72.07,
+        "min_joint_limit_margin_deg": -5.14,
+    }
+    text = "; ".join(landing_replay_problems(fell))
+    assert "did not come to rest (it ends at max_time)" in text
+    assert "146 times" in text and "72.07 > mu 0.8" in text and "5.14 deg" in text
 
 
 def test_cli_land_bad_inputs(tmp_path, capsys):
