@@ -145,9 +145,12 @@ def _solve_starts(
 ):
     """Build one layout's NLP once and solve it from each (time scale, stiffness guess).
 
-    Runs in a worker process. Returns one (solution, first solve) pair per start: the first
-    solve is the continuation's optimum at the guessed stiffness (a link layout with the
-    stiffness free), None otherwise.
+    Runs in a worker process. Returns one (solution, first solve, static start) triple per
+    start: the first solve is the continuation's optimum at the guessed stiffness (a link
+    layout with the stiffness free), None otherwise; the static start is, for a no-link start
+    from the squat at rest, its three solves by name (``direct``, ``without_flight``,
+    ``then_flight``; the solution is the better valid of the first and the last), None
+    otherwise. ``max_dynamics_gap`` is :func:`solve_jump`'s.
     """
     leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
     settings = replace(base, layout=layout)
@@ -306,9 +309,9 @@ def solve_jump(
                 progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
         sols: list = [None] * len(cands)
         at_k: list = [None] * len(cands)
-        no_flight: list = [None] * len(cands)
+        static: list = [None] * len(cands)
         for i, f in zip(order, futures, strict=True):
-            ((sols[i], at_k[i], no_flight[i]),) = f.result()
+            ((sols[i], at_k[i], static[i]),) = f.result()
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
             executor.shutdown(wait=False, cancel_futures=True)  # workers die with us
@@ -353,7 +356,7 @@ def solve_jump(
                 for key, x in r.items()
             },
         }
-        for c, s, a, r in zip(cands, sols, at_k, no_flight, strict=True)
+        for c, s, a, r in zip(cands, sols, at_k, static, strict=True)
     ]
     # an optimum is only kept if its push-off's intervals agree with Pinocchio's integration
     # (an optimiser using their collocation error raises the apex). The flight's are not
