@@ -67,6 +67,17 @@ def _add_engagement_flag(p) -> None:
     )
 
 
+def _add_link_law_flag(p) -> None:
+    p.add_argument(
+        "--link-law",
+        choices=("cable", "chapter"),
+        default="cable",
+        help="the link's force law: cable (default; tension-only along BC) or chapter (eqs. "
+        "1-3 as written: a force vector from the vector BC0, the joint torques as norms; not "
+        "a force's action, its work is not an elastic energy's; isometric gastrocnemius only)",
+    )
+
+
 def _add_gastrocnemius_flag(p) -> None:
     p.add_argument(
         "--gastrocnemius",
@@ -123,6 +134,7 @@ def add_parsers(sub) -> None:
         help="activate when the extending knee reaches this flexion [deg]",
     )
     _add_engagement_flag(s)
+    _add_link_law_flag(s)
     _add_toe_pivot_flag(s)
     _add_soleus_flag(s)
     _add_gastrocnemius_flag(s)
@@ -227,6 +239,7 @@ def add_parsers(sub) -> None:
     )
     add_executor_flags(a)
     _add_engagement_flag(a)
+    _add_link_law_flag(a)
     _add_toe_pivot_flag(a)
     _add_soleus_flag(a, tasks=True)
     _add_gastrocnemius_flag(a)
@@ -289,6 +302,7 @@ def add_parsers(sub) -> None:
     add_human_link_flags(w, k_at=False)
     add_executor_flags(w)
     _add_engagement_flag(w)
+    _add_link_law_flag(w)
     w.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -388,6 +402,7 @@ def run(a: argparse.Namespace) -> int:
             link=link,
             activation=act,
             link_engagement=a.link_engagement,
+            link_law=a.link_law,
             soleus=SOLEUS if a.soleus else None,
             gastrocnemius=a.gastrocnemius,
             soleus_fibre=SOLEUS_FIBRE if a.soleus_fibre else None,
@@ -468,6 +483,7 @@ def run(a: argparse.Namespace) -> int:
                 progress=not a.no_progress,
                 plate_rate_Hz=a.rate,
                 link_engagement=a.link_engagement,
+                link_law=a.link_law,
                 toe_pivot=a.toe_pivot,
                 soleus=a.soleus,
                 gastrocnemius=a.gastrocnemius,
@@ -511,6 +527,7 @@ def run(a: argparse.Namespace) -> int:
             k_ga_N_per_m=a.k_ga,
             damping_N_s_per_m=a.damping,
             link_engagement=a.link_engagement,
+            link_law=a.link_law,
         )
         if a.cohort is not None:
             members = cohort(a.cohort, a.seed)

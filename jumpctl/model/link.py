@@ -27,6 +27,8 @@ from jumpctl.exceptions import ParameterError
 
 __all__ = [
     "Activation",
+    "LINK_LAWS",
+    "chapter_link_state",
     "link_kinematics",
     "LinkParams",
     "LinkState",
@@ -149,6 +151,64 @@ def link_kinematics(
     u = d / length
     dL = u @ (Jc - Jb)
     return length, float(dL @ v), dL, b, c
+
+
+#: The link's force law: ``"cable"`` (the module's tension-only spring–damper along BC) or
+#: ``"chapter"`` (eqs. 1–3 as the chapter writes them, :func:`chapter_link_state`).
+LINK_LAWS: tuple[str, ...] = ("cable", "chapter")
+
+
+def chapter_link_state(
+    model: pin.Model,
+    data: pin.Data,
+    frames: tuple[int, int],
+    joints: tuple[int, int],
+    q: np.ndarray,
+    v: np.ndarray,
+    params: LinkParams,
+    bc0_world: np.ndarray,
+) -> LinkState:
+    """Eqs. (1)–(3) as the chapter writes them: a force vector, the joint torques as norms.
+
+    f = k (BC − BC₀) + b d(BC)/dt with BC and BC₀ vectors (BC₀ the vector at activation, in the
+    world), Q_ankle = −‖r_B × f‖ and Q_knee = ‖r_C × f‖ (r_B from the ankle to B, r_C from the
+    knee to C), nothing on the other coordinates. The damping has the sign that resists the
+    stretch (eq. 1's minus sign is that of a force read at the other insertion; with the norms
+    of eqs. 2–3 the overall sign is lost). For a pure stretch along BC (BC₀ parallel to BC,
+    shorter) this is the cable's −T ∂L/∂q at both joints (tested); otherwise it is not the
+    action of any force: the torques never change sign, a shortened link still plantarflexes
+    the ankle and flexes the knee, and its work is not the change of an elastic energy.
+
+    Args:
+        model: A contact model of the leg.
+        data: Its data (kinematics are overwritten).
+        frames: Frame ids of insertions B and C.
+        joints: Joint ids of the ankle and the knee.
+        q: Configuration.
+        v: Velocity.
+        params: Stiffness and damping.
+        bc0_world: BC₀, the vector from B to C at activation (x, y, z) [m].
+
+    Returns:
+        The state; ``tension_N`` is ‖f‖ and ``length_jacobian`` the cable's ∂|BC|/∂q.
+    """
+    frame_b, frame_c = frames
+    pin.computeJointJacobians(model, data, q)
+    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
+    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
+    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    d = c - b
+    length = math.sqrt(d.dot(d))
+    dL = (d / length) @ (Jc - Jb)
+    f = params.stiffness_N_per_m * (d - np.asarray(bc0_world, float))
+    f = f + params.damping_N_s_per_m * ((Jc - Jb) @ v)
+    r_b = b - data.oMi[joints[0]].translation
+    r_c = c - data.oMi[joints[1]].translation
+    Q = np.zeros(model.nv)
+    Q[model.joints[joints[0]].idx_v] = -float(np.linalg.norm(np.cross(r_b, f)))
+    Q[model.joints[joints[1]].idx_v] = float(np.linalg.norm(np.cross(r_c, f)))
+    return LinkState(length, float(dL @ v), float(np.linalg.norm(f)), dL, Q, b, c)
 
 
 @dataclass(frozen=True)

@@ -73,7 +73,7 @@ from jumpctl.model.human import (
 )
 from jumpctl.model.human_leg import human_leg
 from jumpctl.model.leg import Contact, LegModel
-from jumpctl.model.link import Activation, LinkParams, LinkState
+from jumpctl.model.link import LINK_LAWS, Activation, LinkParams, LinkState, chapter_link_state
 from jumpctl.model.muscle import (
     GASTROCNEMIUS,
     HillMuscle,
@@ -146,6 +146,12 @@ class HumanJumpConfig:
         link_engagement: ``"handover"`` (default: the link takes over the ankle moment the
             controller applied at activation, by a pre-stretch; see the module docstring) or
             ``"slack"`` (the chapter's eq. 1 literally: rest length = |BC| at activation).
+        link_law: ``"cable"`` (default: the tension-only spring–damper along BC of
+            :mod:`jumpctl.model.link`) or ``"chapter"`` (eqs. 1–3 as written: a force vector
+            from the vector BC₀, the joint torques as norms,
+            :func:`~jumpctl.model.link.chapter_link_state`; not the action of a force, its
+            work is not an elastic energy's; for comparison with the chapter only, isometric
+            gastrocnemius only, Pinocchio's dynamics, not the compiled ones).
         soleus: A mono-articular plantarflexor acting at the ankle after activation
             (e.g. :data:`jumpctl.model.human.SOLEUS`), or None (default: the chapter's
             requirement 4, no ankle torque after activation). An option that departs from the
@@ -181,6 +187,7 @@ class HumanJumpConfig:
     max_time_s: float = 3.0
     simulate_flight: bool = True
     link_engagement: str = "handover"
+    link_law: str = "cable"
     soleus: HillTorqueGenerator | None = None
     y_a_ref: Trajectory1D | None = None
     gastrocnemius: str = "isometric"
@@ -219,6 +226,12 @@ class HumanJumpConfig:
             raise ParameterError(
                 "link_engagement", self.link_engagement, f"must be one of {LINK_ENGAGEMENTS}"
             )
+        if self.link_law not in LINK_LAWS:
+            raise ParameterError("link_law", self.link_law, f"must be one of {LINK_LAWS}")
+        if self.link_law == "chapter" and self.gastrocnemius != "isometric":
+            raise ParameterError(
+                "link_law", self.link_law, "is the isometric link's (eq. 1), not a Hill fibre's"
+            )
         if not (math.isfinite(self.control_rate_Hz) and self.control_rate_Hz >= 200):
             raise ParameterError("control_rate_Hz", self.control_rate_Hz, "must be >= 200")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -245,6 +258,13 @@ class _HumanPlant(Plant):
         params = cfg.link.link_params() if cfg.link is not None and not hill else None
         super().__init__(leg, params, springs, spring_scale=_LEGS, drive_all_dofs=True)
         self.passive = cfg.passive_joints
+        self.link_law = cfg.link_law
+        self.bc0_world: np.ndarray | None = None  # the chapter's BC₀, set at activation
+        if self.link_law == "chapter":
+            self._compiled_rk4 = False  # the compiled functions hold the cable's law
+            self._joint_ids = {
+                c: (m.getJointId("ankle"), m.getJointId("knee")) for c, m in leg.models.items()
+            }
         self.mtu: Plantarflexors | None = None
         if hill:
             self.mtu = self._plantarflexors(leg, cfg)
@@ -282,6 +302,18 @@ class _HumanPlant(Plant):
 
     def link_state(self, contact: Contact, q, v) -> LinkState:
         """The link's state; with the Hill gastrocnemius its tension is the tendon's."""
+        if self.bc0_world is not None and self.rest_length_m is not None:
+            fr = self.leg.frames[contact]
+            return chapter_link_state(
+                self.leg.models[contact],
+                self.leg.datas[contact],
+                (fr.insertion_b, fr.insertion_c),
+                self._joint_ids[contact],
+                q,
+                v,
+                self.link,
+                self.bc0_world,
+            )
         ls = super().link_state(contact, q, v)
         mtu = self.mtu
         if mtu is None or not mtu.engaged or self.rest_length_m is None:
@@ -289,6 +321,12 @@ class _HumanPlant(Plant):
         t = mtu.units[0].tension_N(ls.length_m)
         dL = ls.length_jacobian
         return LinkState(ls.length_m, ls.rate_m_per_s, t, dL, -t * dL, ls.b_world, ls.c_world)
+
+    def link_force(self, contact: Contact, q, v) -> np.ndarray | None:
+        """The link's generalised force (see :meth:`link_state`), or None before activation."""
+        if self.bc0_world is not None and self.rest_length_m is not None:
+            return self.link_state(contact, q, v).generalized_force
+        return super().link_force(contact, q, v)
 
     def known_force(self, contact: Contact, q, v) -> tuple[np.ndarray, object, np.ndarray]:
         nb = self.leg.n_base(contact)
@@ -342,6 +380,9 @@ class _LinkEngagement(hybrid.LinkActivation):
             p.rest_length_m = ls.length_m - stretch
         else:  # eq. (1) as written: BC₀ = |BC| now (set by the base class)
             t0 = stretch = 0.0
+        if p.link_law == "chapter":  # BC₀ as a vector: the same stretch, along BC
+            d = ls.c_world - ls.b_world
+            p.bc0_world = d * (1.0 - stretch / ls.length_m)
         energy = 0.5 * k * stretch**2
         if p.mtu is not None:
             # the Hill fibres: isometric at the activation that carries the ankle moment the
@@ -709,6 +750,7 @@ def _summary(leg: LegModel, cfg: HumanJumpConfig, log: dict, ev: dict) -> dict:
         else None,
         "heel_strikes": ev["heel_strikes"],
         "link_engagement": cfg.link_engagement if cfg.link else None,
+        "link_law": cfg.link_law if cfg.link else None,
         "ankle_moment_before_activation_Nm": ev["ankle_moment_before_activation_Nm"],
         "link_pretension_N": ev["link_pretension_N"],
         "link_prestretch_m": ev["link_prestretch_m"],

@@ -31,7 +31,7 @@ from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable, write_result
 from jumpctl.model.human import SOLEUS, HumanDescription, HumanLink, HumanSubject
-from jumpctl.model.link import Activation, series_stiffness
+from jumpctl.model.link import LINK_LAWS, Activation, series_stiffness
 from jumpctl.model.muscle import SOLEUS_FIBRE
 from jumpctl.study.csvdata import write_columns
 from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
@@ -96,6 +96,7 @@ def analyze_session(
     progress: bool = True,
     plate_rate_Hz: float | None = None,
     link_engagement: str = "handover",
+    link_law: str = "cable",
     toe_pivot: str = "mtp",
     soleus: str | None = None,
     gastrocnemius: str = "isometric",
@@ -123,6 +124,8 @@ def analyze_session(
         plate_rate_Hz: Sampling rate of a plate file without a time column [Hz].
         link_engagement: How the link engages at activation, in the simulation and the sweep
             (:data:`jumpctl.sim.human.LINK_ENGAGEMENTS`).
+        link_law: The link's force law in the simulation and the sweep
+            (:data:`jumpctl.model.link.LINK_LAWS`; ``"chapter"``: eqs. 1–3 as written).
         toe_pivot: The model foot's virtual joint with the ground
             (:class:`~jumpctl.model.human.HumanSubject`).
         soleus: Add the soleus (:data:`jumpctl.model.human.SOLEUS`) after activation in the
@@ -148,6 +151,10 @@ def analyze_session(
         raise ParameterError("soleus", soleus, "must be None, 'cog' or 'ankle'")
     if gastrocnemius not in ("isometric", "hill"):
         raise ParameterError("gastrocnemius", gastrocnemius, "must be 'isometric' or 'hill'")
+    if link_law not in LINK_LAWS:
+        raise ParameterError("link_law", link_law, f"must be one of {LINK_LAWS}")
+    if link_law == "chapter" and gastrocnemius != "isometric":
+        raise ParameterError("link_law", link_law, "is the isometric link's, not a Hill fibre's")
     if soleus_fibre and (gastrocnemius != "hill" or soleus is not None):
         raise ParameterError(
             "soleus_fibre", soleus_fibre, "needs gastrocnemius='hill' and no torque soleus"
@@ -235,7 +242,11 @@ def analyze_session(
         cols.update({"ankle_z_m": ya, "y_ta_m": y_ta})
         link = HumanLink(k_ga_N_per_m, k_at, b)
         base = HumanJumpConfig(
-            subject=subject, link=link, y_ta_ref=ref, link_engagement=link_engagement
+            subject=subject,
+            link=link,
+            y_ta_ref=ref,
+            link_engagement=link_engagement,
+            link_law=link_law,
         )
         y_a_ref = None
         if soleus == "ankle":
@@ -269,6 +280,7 @@ def analyze_session(
             k_ga_N_per_m=k_ga_N_per_m,
             damping_N_s_per_m=b,
             link_engagement=link_engagement,
+            link_law=link_law,
         )
         sw = study(
             [subject],

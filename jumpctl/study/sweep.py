@@ -38,7 +38,7 @@ from jumpctl.exceptions import JumpctlError, ParameterError, ResultFileError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.resultdir import claim
 from jumpctl.model.human import HumanLink, HumanSubject
-from jumpctl.model.link import Activation
+from jumpctl.model.link import LINK_LAWS, Activation
 from jumpctl.parallel import process_pool
 from jumpctl.sim.human import (
     LINK_ENGAGEMENTS,
@@ -102,6 +102,7 @@ class Case:
     profile: CmjProfile
     reference: SampledTrajectory | None = None
     link_engagement: str = "handover"
+    link_law: str = "cable"
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,7 @@ class SweepSpec:
         profile: Desired COG motion of the virtual subjects (depth scaled with stature).
         link_engagement: How the link engages at activation
             (:data:`jumpctl.sim.human.LINK_ENGAGEMENTS`; ``"slack"`` is the chapter's eq. 1).
+        link_law: The link's force law (:data:`jumpctl.model.link.LINK_LAWS`).
         refine_xatol_s: After the grid, the best activation instant at the best grid stiffness
             (and at the subject's own stiffness) is searched between the grid neighbours of the
             best grid instant by a bounded scalar search (:func:`refine_activation`) to this
@@ -129,6 +131,7 @@ class SweepSpec:
     damping_N_s_per_m: float = HumanLink().damping_N_s_per_m
     profile: CmjProfile = field(default_factory=CmjProfile)
     link_engagement: str = "handover"
+    link_law: str = "cable"
     refine_xatol_s: float | None = 1e-3
 
     def __post_init__(self) -> None:
@@ -139,6 +142,8 @@ class SweepSpec:
             raise ParameterError(
                 "link_engagement", self.link_engagement, f"must be one of {LINK_ENGAGEMENTS}"
             )
+        if self.link_law not in LINK_LAWS:
+            raise ParameterError("link_law", self.link_law, f"must be one of {LINK_LAWS}")
         for name, grid in (
             ("stiffness_N_per_m", self.stiffness_N_per_m),
             ("activation_times_s", self.activation_times_s),
@@ -158,6 +163,8 @@ class SweepSpec:
         """A JSON-able record (stored beside the results, checked on resume)."""
         d = asdict(self)
         d["profile"] = asdict(self.profile)
+        if d["link_law"] == "cable":  # so that sweeps written before the option resume
+            del d["link_law"]
         return d
 
 
@@ -200,6 +207,7 @@ def cases_for(
                         prof,
                         refs[i],
                         spec.link_engagement,
+                        spec.link_law,
                     )
                 )
     return out
@@ -217,6 +225,7 @@ def run_case(case: Case) -> dict:
         y_ta_ref=case.reference,
         simulate_flight=False,
         link_engagement=case.link_engagement,
+        link_law=case.link_law,
     )
     leg = human_leg(case.subject)
     link = HumanLink(case.k_ga_N_per_m, case.k_at_N_per_m, case.damping_N_s_per_m)

@@ -4,7 +4,7 @@ import pytest
 
 from jumpctl.exceptions import ParameterError
 from jumpctl.model.leg import Contact
-from jumpctl.model.link import LinkParams, link_state, series_stiffness
+from jumpctl.model.link import LinkParams, chapter_link_state, link_state, series_stiffness
 
 
 def _eval(leg, contact, q, v, params, L0):
@@ -176,3 +176,43 @@ def test_series_stiffness_and_validation():
         LinkParams(-5.0)
     with pytest.raises(ParameterError, match="damping"):
         LinkParams(100.0, float("nan"))
+
+
+def test_chapters_vector_law_is_the_cable_for_a_pure_stretch_and_not_otherwise(bare_leg, rng):
+    """Eqs. (1)-(3) as written against the cable: equal when BC0 is BC shortened along itself.
+
+    With BC0 the vector at another posture (the link rotated as well as stretched) the
+    chapter's torques are not the cable's; with BC shorter than BC0 (a slack cable) they still
+    plantarflex the ankle and flex the knee.
+    """
+    c = Contact.FLAT_FOOT
+    m, d = bare_leg.models[c], bare_leg.datas[c]
+    fr = bare_leg.frames[c]
+    frames = (fr.insertion_b, fr.insertion_c)
+    joints = (m.getJointId("ankle"), m.getJointId("knee"))
+    params = LinkParams(5000.0, 30.0)
+    for _ in range(10):
+        q = np.array([rng.uniform(-0.5, 0.5), rng.uniform(0.1, 1.8), rng.uniform(-0.2, 1.5)])
+        v = rng.normal(size=3)
+        cable = _eval(bare_leg, c, q, v, params, None)  # geometry only
+        L = cable.length_m
+        bc = cable.c_world - cable.b_world
+        bc0 = bc * (1 - 0.01 / L)  # 1 cm of stretch, along BC
+        ch = chapter_link_state(m, d, frames, joints, q, v, params, bc0)
+        cab = _eval(bare_leg, c, q, v, params, L - 0.01)
+        assert cab.tension_N > 0
+        # the cable's damping acts on dL/dt, the vector law's on d(BC)/dt: compare without it
+        ch0 = chapter_link_state(m, d, frames, joints, q, np.zeros(3), params, bc0)
+        cab0 = _eval(bare_leg, c, q, np.zeros(3), params, L - 0.01)
+        np.testing.assert_allclose(ch0.generalized_force, cab0.generalized_force, rtol=1e-9)
+        assert ch0.tension_N == pytest.approx(cab0.tension_N, rel=1e-12)
+        assert ch.length_m == pytest.approx(L) and ch.generalized_force[2] == 0.0
+        # a slack cable (BC0 longer than BC): no force; the vector law still plantarflexes
+        long0 = bc * (1 + 0.01 / L)
+        assert _eval(bare_leg, c, q, np.zeros(3), params, L + 0.01).tension_N == 0.0
+        sl = chapter_link_state(m, d, frames, joints, q, np.zeros(3), params, long0)
+        assert sl.generalized_force[0] < 0 and sl.generalized_force[1] > 0
+    # BC0 rotated by 10 degrees at the same length: a force the cable does not have
+    rot = np.array([[np.cos(0.17), 0, np.sin(0.17)], [0, 1, 0], [-np.sin(0.17), 0, np.cos(0.17)]])
+    ch = chapter_link_state(m, d, frames, joints, q, np.zeros(3), params, rot @ bc)
+    assert ch.tension_N > 50 and _eval(bare_leg, c, q, np.zeros(3), params, L).tension_N == 0.0

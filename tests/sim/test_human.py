@@ -197,6 +197,57 @@ def default_runs():
     }
 
 
+def test_chapters_literal_link_law_creates_energy(default_runs):
+    """--link-law chapter: eqs. (1)-(3) as written do work that no elastic energy stored.
+
+    Measured on simulate-human's configuration: the cable gives back 24.5 J of the 29.0 J its
+    pre-stretch stored (the rest: damping, and the tension left at take-off); the vector law
+    with norm torques does 63.6 J from the same 29.0 J (peak 13.1 kN against 3.5 kN), and the
+    jump is 0.048 m against 0.153 m, taking off with the knee at 77 deg and turning 42 deg
+    over the flight. The energy balance closes in both (its link term is the logged
+    generalised force times the speed).
+    """
+    cable = default_runs["handover"].summary
+    chapter = simulate_human(
+        HumanJumpConfig(activation=_DEFAULT_ACTIVATION, link_law="chapter"),
+        human_leg(HumanSubject()),
+    ).summary
+    assert cable["link_law"] == "cable" and chapter["link_law"] == "chapter"
+    for s in (cable, chapter):
+        e = s["energy"]
+        assert abs(e["residual_J"]) < 0.5
+    ec, eh = cable["energy"], chapter["energy"]
+    assert ec["link_work_J"] <= ec["link_prestretch_energy_J"] + 1e-6
+    assert eh["link_work_J"] > eh["link_prestretch_energy_J"] + 20.0
+    assert chapter["jump_height_m"] != pytest.approx(cable["jump_height_m"], rel=0.05)
+
+
+def test_bad_link_law_is_refused(tmp_path, capsys):
+    from jumpctl.cli.app import main
+
+    with pytest.raises(ParameterError, match="link_law"):
+        HumanJumpConfig(link_law="vector")
+    with pytest.raises(ParameterError, match="link_law"):
+        HumanJumpConfig(link_law="chapter", gastrocnemius="hill")
+    out = tmp_path / "o"
+    assert (
+        main(
+            [
+                "simulate-human",
+                "--link-law",
+                "chapter",
+                "--gastrocnemius",
+                "hill",
+                "--out",
+                str(out),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "link_law" in err and "Traceback" not in err and not out.exists()
+
+
 def test_handover_keeps_the_ankle_moment_and_the_ground_force_continuous(default_runs):
     """The link takes over the controller's ankle moment; with eq. (1) as written it drops."""
     hand, slack = default_runs["handover"], default_runs["slack"]

@@ -250,6 +250,25 @@ def test_analytic_subject_with_the_toe_tip_pivot(analytic_recording, analytic_an
 
 
 @pytest.mark.slow
+def test_analytic_subject_with_the_chapters_literal_link_law(analytic_recording, tmp_path):
+    """Eqs. (1)-(3) as written reach the measured height only by creating energy.
+
+    Measured: simulated 0.3355 m against 0.304 m measured (+10.5 %; the cable −47.9 %), the
+    link's work 103.5 J from a pre-stretch that stored 21.6 J (the cable: 21.3 of 21.6 J), and
+    a take-off no jumper makes: knee and hip at 90 deg of flexion, 0.41 m/s forward,
+    −25 kg·m²/s, 116 deg of rotation over the flight.
+    """
+    s = _analyze(analytic_recording[0], tmp_path / "out", link_law="chapter")
+    assert s["link_law"] == "chapter"
+    rel = s["simulated_jump_height_m"] / s["measured_jump_height_m"] - 1
+    assert rel > -0.10
+    e, p = s["energy"], s["takeoff_posture"]
+    assert abs(e["residual_J"]) < 0.5
+    assert e["link_work_J"] > 2 * e["link_prestretch_energy_J"]
+    assert p["knee_flexion_deg"] > 60 and abs(p["rotation_over_flight_deg"]) > 45
+
+
+@pytest.mark.slow
 def test_ankle_without_emg_sweeps_but_does_not_simulate(tmp_path):
     from jumpctl.study.synthetic import write_analytic_session
 
