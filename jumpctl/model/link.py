@@ -129,6 +129,17 @@ def link_state(
     return LinkState(length, rate, tension, dL, -tension * dL, b, c)
 
 
+def _insertions(model: pin.Model, data: pin.Data, frames: tuple[int, int], q: np.ndarray):
+    """B and C in the world [m] and their translation Jacobians (joint placements updated)."""
+    frame_b, frame_c = frames
+    pin.computeJointJacobians(model, data, q)
+    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
+    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
+    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return b, c, Jb, Jc
+
+
 def link_kinematics(
     model: pin.Model, data: pin.Data, frames: tuple[int, int], q: np.ndarray, v: np.ndarray
 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
@@ -140,12 +151,7 @@ def link_kinematics(
     frame of the model, and |BC| is ``sqrt(d·d)`` (what ``np.linalg.norm`` computes): the same
     numbers as placing all frames, with fewer calls per RK4 stage.
     """
-    frame_b, frame_c = frames
-    pin.computeJointJacobians(model, data, q)
-    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
-    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
-    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
-    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    b, c, Jb, Jc = _insertions(model, data, frames, q)
     d = c - b
     length = math.sqrt(d.dot(d))
     u = d / length
@@ -192,12 +198,7 @@ def chapter_link_state(
     Returns:
         The state; ``tension_N`` is ‖f‖ and ``length_jacobian`` the cable's ∂|BC|/∂q.
     """
-    frame_b, frame_c = frames
-    pin.computeJointJacobians(model, data, q)
-    b = pin.updateFramePlacement(model, data, frame_b).translation.copy()
-    c = pin.updateFramePlacement(model, data, frame_c).translation.copy()
-    Jb = pin.getFrameJacobian(model, data, frame_b, pin.LOCAL_WORLD_ALIGNED)[:3]
-    Jc = pin.getFrameJacobian(model, data, frame_c, pin.LOCAL_WORLD_ALIGNED)[:3]
+    b, c, Jb, Jc = _insertions(model, data, frames, q)
     d = c - b
     length = math.sqrt(d.dot(d))
     dL = (d / length) @ (Jc - Jb)
