@@ -209,6 +209,8 @@ def _fmt(x) -> str:
 
 KEYS = REQUIRED_SUMMARY_KEYS + (
     "push_duration_s",
+    "link_law",
+    "link_engagement",
     "link_work_J",
     "max_friction_ratio",
     "friction_cone_violated",
