@@ -145,6 +145,17 @@ def test_sweep_cases_carry_the_link_engagement():
         replace(SPEC, link_engagement="tight")
 
 
+def test_sweep_cases_carry_the_link_law_and_old_records_still_match():
+    assert {c.link_law for c in cases_for([HumanSubject()], SPEC)} == {"cable"}
+    chapter = replace(SPEC, link_law="chapter")
+    assert {c.link_law for c in cases_for([HumanSubject()], chapter)} == {"chapter"}
+    # the default law is left out of the record: a sweep written before the option resumes
+    assert "link_law" not in SPEC.to_json()
+    assert chapter.to_json()["link_law"] == "chapter"
+    with pytest.raises(ParameterError, match="link_law"):
+        replace(SPEC, link_law="vector")
+
+
 def test_refined_activation_finds_the_ridge_between_grid_points():
     """Issue 15 item 7: the bounded search against a 2.5 ms brute-force scan of its bracket."""
     import numpy as np
