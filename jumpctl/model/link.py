@@ -12,7 +12,9 @@ The force acts on B towards C and on C towards B; its generalised force in any c
 
     Q = J_Bᵀ f_B + J_Cᵀ f_C = −T (∂L/∂q)ᵀ,
 
-which at the ankle and knee equals eqs. (2)–(3) (tested).
+which at the ankle and knee equals eqs. (2)–(3) (tested). The chapter's vector form with the
+torques as norms is :func:`chapter_link_state` (``--link-law chapter``), for comparison: it is
+this law when BC₀ is BC shortened along itself, and otherwise not the action of any force.
 """
 
 from __future__ import annotations

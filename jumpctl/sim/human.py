@@ -246,6 +246,10 @@ _LEGS = 2  # the model is both legs; passive_moments' default
 class _HumanPlant(Plant):
     """The robot's plant (link included) plus the passive joint springs as known forces.
 
+    With ``link_law="chapter"`` the engaged link is :func:`~jumpctl.model.link.chapter_link_state`
+    from the vector BC₀ set at activation, integrated with Pinocchio (the compiled functions
+    hold the cable's law).
+
     The control force here spans every DOF (the virtual toe torque before activation). The
     springs and the all-DOF drive are the :class:`~jumpctl.sim.plant.Plant`'s own (compiled
     with it where a C compiler is; the Pinocchio path sums link, springs and control in the
