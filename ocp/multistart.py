@@ -196,7 +196,11 @@ def _solve_starts(
             then = ocp.solve(_seed(ocp, first))
             kept = max(
                 (direct, then),
-                key=lambda x: (_valid(leg, x, max_dynamics_gap), x.success, x.apex_m),
+                key=lambda x: (
+                    _valid(x, _push_off_gap(leg, x), max_dynamics_gap),
+                    x.success,
+                    x.apex_m,
+                ),
             )
             out.append(
                 (kept, None, {"direct": direct, "without_flight": first, "then_flight": then})
@@ -218,9 +222,14 @@ def _solve_starts(
     return out
 
 
-def _valid(leg: LegModel, sol: OcpSolution, max_dynamics_gap: float) -> bool:
-    """Converged, and its push-off agrees with Pinocchio's integration (see solve_jump)."""
-    return sol.success and dynamics_gaps(leg, sol, push_off_only=True) <= max_dynamics_gap
+def _push_off_gap(leg: LegModel, sol: OcpSolution) -> float:
+    """The push-off's dynamics gap (the flight's is not counted; see :func:`solve_jump`)."""
+    return dynamics_gaps(leg, sol, push_off_only=True)
+
+
+def _valid(sol: OcpSolution, gap: float, max_dynamics_gap: float) -> bool:
+    """A start counts: converged, and its push-off agrees with Pinocchio's integration."""
+    return bool(sol.success and gap <= max_dynamics_gap)
 
 
 def _seed(ocp: JumpOcp, sol: OcpSolution) -> np.ndarray:
@@ -363,10 +372,10 @@ def solve_jump(
     # counted: the apex is the take-off state's, whatever the joints do in the air, and its
     # coarse last intervals (55 ms for the 0.4 s rise of the free squat's 0.8 m jump) had
     # gaps of 0.4 rad/s that rejected every start; the mesh refinement resolves them
-    gaps = [dynamics_gaps(leg, s, push_off_only=True) for s in sols]
-    for row, gap in zip(table, gaps, strict=True):
+    gaps = [_push_off_gap(leg, s) for s in sols]
+    for row, s, gap in zip(table, sols, gaps, strict=True):
         row["dynamics_gap"] = gap
-        row["valid"] = bool(row["success"] and gap <= max_dynamics_gap)
+        row["valid"] = _valid(s, gap, max_dynamics_gap)
     ok = [i for i, s in enumerate(sols) if table[i]["valid"]]
     if not ok:
         best = max(range(len(sols)), key=lambda i: sols[i].apex_m)

@@ -109,6 +109,7 @@ __all__ = [
     "StartPosture",
     "HumanJumpConfig",
     "LINK_ENGAGEMENTS",
+    "check_link_law",
     "GASTROCNEMIUS_MODELS",
     "human_leg",
     "start_posture",
@@ -226,12 +227,7 @@ class HumanJumpConfig:
             raise ParameterError(
                 "link_engagement", self.link_engagement, f"must be one of {LINK_ENGAGEMENTS}"
             )
-        if self.link_law not in LINK_LAWS:
-            raise ParameterError("link_law", self.link_law, f"must be one of {LINK_LAWS}")
-        if self.link_law == "chapter" and self.gastrocnemius != "isometric":
-            raise ParameterError(
-                "link_law", self.link_law, "is the isometric link's (eq. 1), not a Hill fibre's"
-            )
+        check_link_law(self.link_law, self.gastrocnemius)
         if not (math.isfinite(self.control_rate_Hz) and self.control_rate_Hz >= 200):
             raise ParameterError("control_rate_Hz", self.control_rate_Hz, "must be >= 200")
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -241,6 +237,20 @@ class HumanJumpConfig:
 
 
 _LEGS = 2  # the model is both legs; passive_moments' default
+
+
+def check_link_law(link_law: str, gastrocnemius: str = "isometric") -> None:
+    """Raise a :class:`ParameterError` naming ``link_law`` for a law this model cannot run.
+
+    One of :data:`~jumpctl.model.link.LINK_LAWS`; ``"chapter"`` (eq. 1's spring) with the
+    isometric gastrocnemius only.
+    """
+    if link_law not in LINK_LAWS:
+        raise ParameterError("link_law", link_law, f"must be one of {LINK_LAWS}")
+    if link_law == "chapter" and gastrocnemius != "isometric":
+        raise ParameterError(
+            "link_law", link_law, "is the isometric link's (eq. 1), not a Hill fibre's"
+        )
 
 
 class _HumanPlant(Plant):

@@ -31,7 +31,7 @@ from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable, write_result
 from jumpctl.model.human import SOLEUS, HumanDescription, HumanLink, HumanSubject
-from jumpctl.model.link import LINK_LAWS, Activation, series_stiffness
+from jumpctl.model.link import Activation, series_stiffness
 from jumpctl.model.muscle import SOLEUS_FIBRE
 from jumpctl.study.csvdata import write_columns
 from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
@@ -151,10 +151,9 @@ def analyze_session(
         raise ParameterError("soleus", soleus, "must be None, 'cog' or 'ankle'")
     if gastrocnemius not in ("isometric", "hill"):
         raise ParameterError("gastrocnemius", gastrocnemius, "must be 'isometric' or 'hill'")
-    if link_law not in LINK_LAWS:
-        raise ParameterError("link_law", link_law, f"must be one of {LINK_LAWS}")
-    if link_law == "chapter" and gastrocnemius != "isometric":
-        raise ParameterError("link_law", link_law, "is the isometric link's, not a Hill fibre's")
+    from jumpctl.sim.human import check_link_law
+
+    check_link_law(link_law, gastrocnemius)
     if soleus_fibre and (gastrocnemius != "hill" or soleus is not None):
         raise ParameterError(
             "soleus_fibre", soleus_fibre, "needs gastrocnemius='hill' and no torque soleus"

@@ -38,13 +38,14 @@ from jumpctl.exceptions import JumpctlError, ParameterError, ResultFileError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.resultdir import claim
 from jumpctl.model.human import HumanLink, HumanSubject
-from jumpctl.model.link import LINK_LAWS, Activation
+from jumpctl.model.link import Activation
 from jumpctl.parallel import process_pool
 from jumpctl.sim.human import (
     LINK_ENGAGEMENTS,
     CmjProfile,
     HumanJumpConfig,
     SampledTrajectory,
+    check_link_law,
     human_leg,
     human_prefix,
     simulate_human,
@@ -142,8 +143,7 @@ class SweepSpec:
             raise ParameterError(
                 "link_engagement", self.link_engagement, f"must be one of {LINK_ENGAGEMENTS}"
             )
-        if self.link_law not in LINK_LAWS:
-            raise ParameterError("link_law", self.link_law, f"must be one of {LINK_LAWS}")
+        check_link_law(self.link_law)
         for name, grid in (
             ("stiffness_N_per_m", self.stiffness_N_per_m),
             ("activation_times_s", self.activation_times_s),
