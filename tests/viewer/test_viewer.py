@@ -38,27 +38,48 @@ def test_animation_frames_and_html_size(jump_result_dir, tmp_path):
     assert "<html" in text.lower() and "meshcat" in text.lower()
 
 
-def _shot(html: Path, budget_ms: int, out: Path) -> np.ndarray:
+def _shot(html: Path, budget_ms: int, out: Path, attempts: int = 3) -> np.ndarray:
+    """Screenshot ``html`` after ``budget_ms`` of virtual time.
+
+    Headless Chromium renders this page in about 3 s, but once in a few hundred runs it hangs
+    (seen in CI: 180 s without a screenshot). A hung browser is killed with its whole process
+    group (its renderer and GPU children hold the pipes) and started again with a fresh profile;
+    the test fails only if every attempt hangs or the browser exits with an error.
+    """
+    import signal
+
     from PIL import Image
 
-    cmd = [
-        CHROMIUM,
-        "--headless",
-        "--no-sandbox",
-        "--enable-unsafe-swiftshader",
-        "--disable-gpu",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        f"--user-data-dir={out.parent / ('profile' + str(budget_ms))}",
-        "--window-size=640,480",
-        f"--virtual-time-budget={budget_ms}",
-        f"--screenshot={out}",
-        html.resolve().as_uri(),
-    ]
-    subprocess.run(cmd, check=True, timeout=180, capture_output=True)
-    return np.asarray(Image.open(out).convert("RGB"), dtype=int)
+    for attempt in range(attempts):
+        profile = out.parent / f"profile{budget_ms}_{attempt}"
+        cmd = [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--enable-unsafe-swiftshader",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={profile}",
+            "--window-size=640,480",
+            f"--virtual-time-budget={budget_ms}",
+            f"--screenshot={out}",
+            html.resolve().as_uri(),
+        ]
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+        )
+        try:
+            _, err = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            continue
+        assert proc.returncode == 0, err.decode(errors="replace")[-2000:]
+        return np.asarray(Image.open(out).convert("RGB"), dtype=int)
+    pytest.fail(f"chromium hung {attempts} times (60 s each) rendering {html.name}")
 
 
 @pytest.mark.slow
