@@ -249,6 +249,14 @@ def _validation_table(d: Path) -> tuple[list[str], list[list[str]]] | None:
                     for c in conds
                 ]
             )
+            lin = (v.get("project_open_loop_linearisation") or {}).get("stance_growth_per_joint")
+            body.append(
+                [
+                    "open-loop growth of a start error by take-off",
+                    "" if lin is None else f"{lin:.1f}x (linearised)",
+                ]
+                + ["" if c is None else f"{c['max_growth']:.1f}x" for c in conds]
+            )
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as exc:
         raise ResultFileError(f"unreadable validation ({exc!r})", str(f)) from exc
     return head, body

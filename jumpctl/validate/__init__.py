@@ -3,7 +3,9 @@
 Needs the optional extra ``jumpctl[mujoco]``; MuJoCo is imported only when a model is compiled
 or replayed, so this package imports without it. :mod:`.mjcf` writes the MJCF from the URDF,
 :mod:`.recording` reads a result directory, :mod:`.replay` runs it (open-loop or tracked),
-:mod:`.metrics` measures both engines' runs alike, :mod:`.report` writes ``validation.json``.
+:mod:`.metrics` measures both engines' runs alike, :mod:`.linear` linearises the recorded
+stance in the project's own model (its open-loop instability, no MuJoCo needed),
+:mod:`.report` writes ``validation.json``.
 """
 
 from jumpctl.validate.engine import MissingExtraError, import_mujoco

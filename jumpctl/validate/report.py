@@ -19,6 +19,7 @@ from jumpctl.io.atomic import atomic_write, atomic_write_text
 from jumpctl.io.results import to_jsonable, write_npz_atomic
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.validate.engine import import_mujoco
+from jumpctl.validate.linear import open_loop_linearisation
 from jumpctl.validate.metrics import (
     differences,
     mujoco_metrics,
@@ -35,6 +36,7 @@ __all__ = [
     "sweep_settings",
     "open_loop_conditioning",
     "conditioning_warning",
+    "linearisation_note",
     "ILL_CONDITIONED_RELATIVE",
     "ILL_CONDITIONED_GROWTH",
     "DEFAULT_PERTURBATION_RAD",
@@ -212,6 +214,10 @@ def validate(
     warning = conditioning_warning(per_mode.get("open", {}).get("conditioning"))
     if warning is not None:
         notes.append(warning)
+    linear = open_loop_linearisation(rec, leg)
+    lin_note = linearisation_note(linear)
+    if lin_note is not None:
+        notes.append(lin_note)
     if rec.start_index > 0:
         notes.append(
             f"Replay starts at the link activation (t = {rec.t_s[rec.start_index]:.4f} s): "
@@ -227,6 +233,7 @@ def validate(
         "trajectory_sha256": trajectory_digest(rec.result_dir),
         "project": project,
         "modes": per_mode,
+        "project_open_loop_linearisation": linear,
         "notes": notes,
     }
     return Validation(to_jsonable(record), runs, rec)
@@ -315,6 +322,22 @@ def conditioning_warning(cond: dict | None) -> str | None:
         + f" and grows {cond['max_growth']:.0f}x by take-off. An open-loop difference between "
         "the engines then measures the plan's instability without feedback, not the contact "
         "model; the tracked replay is the contact check."
+    )
+
+
+def linearisation_note(linear: dict) -> str | None:
+    """The note on the project's own open-loop linearisation (None: no stance recorded)."""
+    if linear["stance_growth_per_joint"] is None or not linear["phases"]:
+        return None
+    worst = max(linear["phases"], key=lambda p: p["max_rate_per_s_median"])
+    return (
+        f"The project's own model, linearised about the recorded stance with the torques held "
+        f"(jumpctl.validate.linear), grows a start error of one joint "
+        f"{linear['stance_growth_per_joint']:.1f}x by take-off over "
+        f"{linear['stance_duration_s']:.3f} s; the fastest phase ({worst['contact']}) is "
+        f"unstable at {worst['max_rate_per_s_median']:.1f} 1/s (median; e-folding "
+        f"{(worst['e_folding_time_s'] or float('nan')) * 1e3:.0f} ms): a feedback that holds "
+        "this plan needs a bandwidth above it."
     )
 
 

@@ -12,6 +12,7 @@ from jumpctl.io.results import write_result
 from jumpctl.model.actuators import ActuatorSet
 from jumpctl.model.leg import Contact
 from jumpctl.model.link import LinkParams, link_state
+from jumpctl.validate.linear import open_loop_linearisation
 from jumpctl.validate.metrics import mujoco_metrics, project_metrics
 from jumpctl.validate.mjcf import load_mjcf
 from jumpctl.validate.recording import load_recording
@@ -101,6 +102,9 @@ def test_controller_jump_open_loop_matches_the_project(tmp_path):
     assert not cond["ill_conditioned"]
     assert cond["max_relative_change"] < 1e-3  # measured 1.1e-4
     assert cond["max_growth"] < 20  # measured 4.9
+    # the project's own linearisation, an independent estimate of the same growth: 4.6
+    lin = open_loop_linearisation(rec, leg)["stance_growth_per_joint"]
+    assert 1 / 1.5 < lin / cond["max_growth"] < 1.5
 
 
 def test_a_zero_start_offset_is_the_recorded_start(tmp_path):
@@ -135,6 +139,11 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(defaul
         # measured on the 0.66 s optimum: -43.7 % open-loop; 1.7 % per 0.1 mrad, growth 465x
         assert cond["ill_conditioned"] and cond["max_growth"] > 100
         assert any("ill-conditioned" in n for n in v["notes"])
+        # and the project's own model says the same without MuJoCo (measured 118x against
+        # MuJoCo's 128x): the instability is the plan's (0.25 s on the toe, 24 1/s), not the
+        # second engine's
+        lin = v["project_open_loop_linearisation"]["stance_growth_per_joint"]
+        assert lin > 100 and 1 / 1.5 < lin / cond["max_growth"] < 1.5
     else:
         assert opened["mujoco"]["toe_slip_m"] < 1e-3
 
@@ -146,7 +155,10 @@ def test_default_optimum_in_mujoco_tracked_and_its_open_loop_conditioning(defaul
     "converged mesh; 0.279 s of stance, 0.240 s of it on the toe): MuJoCo open-loop -0.0700 m "
     "against the project's replay 0.5474 m (it falls off its toe, -112.8 %), toe slip 0.96 mm; "
     "ill-conditioned open-loop: 0.1 mrad of start error grows 128x by the recorded take-off "
-    "(the chapter's controller jump: 4.9x); tracked it is -2.05 % with 0.98 mm slip",
+    "(the chapter's controller jump: 4.9x), and the project's own model linearised about the "
+    "recording grows it 118x (4.6x): the torque-driven stance is unstable at 17 1/s on the flat "
+    "foot and 24 1/s on the toe (median), so 0.25 s on the toe cannot be replayed open-loop in "
+    "any engine that differs from the plan's; tracked it is -2.05 % with 0.98 mm slip",
 )
 def test_default_optimum_open_loop_jumps_like_the_project_replay(default_solve_dir):
     from jumpctl.model.leg import LegModel
