@@ -66,7 +66,8 @@ def test_state_transition_predicts_a_perturbed_open_loop_run(tmp_path, link):
     assert np.abs(q0 - q_rec).max() < 1e-9
     Phi, rates = state_transition(rec, leg, Contact.TOE_PIVOT, k0, k1)
     lin = Phi[:4, 1:4]
-    # measured: within 1.3 % of the largest column entry (no link 108.5, link 2.4)
+    # measured: within 1.2 % of the largest entry (link 2.4, no link 2.9; the default
+    # optimum, 0.25 s on the toe: 108.5, within 1 %)
     assert np.abs(lin - cols).max() < 0.03 * np.abs(cols).max()
     assert len(rates) == k1 - k0 and min(rates) > 0  # a torque-driven stance is unstable
 
