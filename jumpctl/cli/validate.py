@@ -74,7 +74,7 @@ def run(a: argparse.Namespace) -> int:
     from jumpctl.io.resultdir import claim, result_kind
     from jumpctl.validate.engine import import_mujoco
     from jumpctl.validate.recording import load_recording
-    from jumpctl.validate.report import conditioning_warning, write_validation
+    from jumpctl.validate.report import conditioning_warning, linearisation_note, write_validation
 
     positive("--timestep", a.timestep)
     if a.timestep > 0.01:
@@ -99,7 +99,8 @@ def run(a: argparse.Namespace) -> int:
     print(_one_line(v.record) + f" -> {Path(a.result) / 'validation.json'}")
     warning = conditioning_warning(v.record["modes"].get("open", {}).get("conditioning"))
     if warning is not None:
-        print(f"warning: {warning}")
+        lin = linearisation_note(v.record["project_open_loop_linearisation"])
+        print(f"warning: {warning}" + ("" if lin is None else f" {lin}"))
     return 0
 
 

@@ -125,3 +125,21 @@ def test_report_includes_the_validation(result):
     np.savez(result / "trajectory.npz", **arrays)
     assert main(["report", str(result)]) == 0
     assert "stale" in (result / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_an_ill_conditioned_plan_is_said_so_with_both_estimates(
+    tmp_path, default_solve_dir, capsys
+):
+    """The default optimum's open-loop warning names MuJoCo's and the project's own growth."""
+    d = tmp_path / "solve"
+    shutil.copytree(default_solve_dir, d)
+    for f in ("validation.json", "validation.png", "mujoco_open.npz", "mujoco_tracked.npz"):
+        (d / f).unlink(missing_ok=True)
+    assert main(["validate", str(d)]) == 0
+    out = capsys.readouterr().out
+    warning = next(line for line in out.splitlines() if line.startswith("warning:"))
+    assert "ill-conditioned" in warning and "linearised" in warning
+    lin = json.loads((d / "validation.json").read_text())["project_open_loop_linearisation"]
+    assert f"{lin['stance_growth_per_joint']:.1f}x" in warning
+    assert [p["contact"] for p in lin["phases"]] == ["flat_foot", "toe_pivot"]
