@@ -210,7 +210,12 @@ def open_loop_linearisation(rec: Recording, leg: LegModel) -> dict:
         prev_contact = c
         k = k_end
     if total is None:
-        return {"phases": [], "stance_growth": None, "stance_duration_s": 0.0}
+        return {
+            "phases": [],
+            "stance_growth": None,
+            "stance_growth_per_joint": None,
+            "stance_duration_s": 0.0,
+        }
     nv, nb = leg.models[prev_contact].nv, leg.n_base(prev_contact)
     growth = float(np.linalg.norm(total[nb:nv], 2))
     per_joint = float(np.abs(total[nb:nv]).max())

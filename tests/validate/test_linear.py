@@ -85,3 +85,17 @@ def test_linearisation_of_a_whole_stance(jump_result_dir):
         assert p["e_folding_time_s"] == pytest.approx(1.0 / p["max_rate_per_s_median"])
         assert p["max_rate_per_s_max"] >= p["max_rate_per_s_median"] > 0
     assert lin["stance_growth"] >= lin["stance_growth_per_joint"] > 1.0
+
+
+def test_a_recording_without_a_stance_sample_to_linearise(jump_result_dir):
+    """Nothing to linearise (the replay starts at the last sample): no numbers, no note."""
+    import dataclasses
+
+    from jumpctl.validate.report import linearisation_note
+
+    rec = load_recording(jump_result_dir)
+    leg = LegModel(rec.urdf_path, armature_kg_m2=rec.armature_kg_m2)
+    rec = dataclasses.replace(rec, start_index=rec.t_s.size - 1)
+    lin = open_loop_linearisation(rec, leg)
+    assert lin["phases"] == [] and lin["stance_growth_per_joint"] is None
+    assert linearisation_note(lin) is None
