@@ -232,6 +232,17 @@ def _valid(sol: OcpSolution, gap: float, max_dynamics_gap: float) -> bool:
     return bool(sol.success and gap <= max_dynamics_gap)
 
 
+def _solve_record(sol: OcpSolution, standing_com_height_m: float) -> dict:
+    """One solve's line in the multistart table: status, iterations, time, jump height [m]."""
+    return {
+        "status": sol.status,
+        "success": sol.success,
+        "iterations": sol.iterations,
+        "solve_time_s": sol.solve_time_s,
+        "jump_height_m": sol.apex_m - standing_com_height_m,
+    }
+
+
 def _seed(ocp: JumpOcp, sol: OcpSolution) -> np.ndarray:
     """``ocp``'s decision vector interpolated from another problem's solution ``sol``."""
     push = sol.durations_s[: sol.settings.takeoff_phase + 1]
@@ -333,37 +344,16 @@ def solve_jump(
             "layout": c.layout,
             "time_scale": c.time_scale,
             "stiffness_guess_N_per_m": c.stiffness_guess,
-            "status": s.status,
-            "success": s.success,
-            "iterations": s.iterations,
-            "solve_time_s": s.solve_time_s,
-            "jump_height_m": s.apex_m - standing,
+            **_solve_record(s, standing),
             "stiffness_N_per_m": s.stiffness_N_per_m,
             "activation_time_s": s.activation_time_s,
             # the continuation's first solve, at the guessed stiffness (free stiffness only)
-            "at_stiffness_guess": None
-            if a is None
-            else {
-                "status": a.status,
-                "success": a.success,
-                "iterations": a.iterations,
-                "solve_time_s": a.solve_time_s,
-                "jump_height_m": a.apex_m - standing,
-            },
+            "at_stiffness_guess": None if a is None else _solve_record(a, standing),
             # a no-link start from a static guess: solved directly, and without the flight
             # first, then with it from there (the better is the row's)
             "static_start": None
             if r is None
-            else {
-                key: {
-                    "status": x.status,
-                    "success": x.success,
-                    "iterations": x.iterations,
-                    "solve_time_s": x.solve_time_s,
-                    "jump_height_m": x.apex_m - standing,
-                }
-                for key, x in r.items()
-            },
+            else {key: _solve_record(x, standing) for key, x in r.items()},
         }
         for c, s, a, r in zip(cands, sols, at_k, static, strict=True)
     ]

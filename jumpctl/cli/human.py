@@ -39,7 +39,7 @@ from jumpctl.model.human import (
     HumanSubject,
     write_human_urdf,
 )
-from jumpctl.model.link import Activation
+from jumpctl.model.link import LINK_LAWS, Activation
 from jumpctl.model.muscle import SOLEUS_FIBRE
 
 __all__ = ["COMMANDS", "add_parsers", "run"]
@@ -70,7 +70,7 @@ def _add_engagement_flag(p) -> None:
 def _add_link_law_flag(p) -> None:
     p.add_argument(
         "--link-law",
-        choices=("cable", "chapter"),
+        choices=LINK_LAWS,
         default="cable",
         help="the link's force law: cable (default; tension-only along BC) or chapter (eqs. "
         "1-3 as written: a force vector from the vector BC0, the joint torques as norms; not "

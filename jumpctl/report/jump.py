@@ -249,7 +249,8 @@ def _validation_table(d: Path) -> tuple[list[str], list[list[str]]] | None:
                     for c in conds
                 ]
             )
-            lin = (v.get("project_open_loop_linearisation") or {}).get("stance_growth_per_joint")
+        lin = (v.get("project_open_loop_linearisation") or {}).get("stance_growth_per_joint")
+        if lin is not None or any(c is not None for c in conds):
             body.append(
                 [
                     "open-loop growth of a start error by take-off",

@@ -70,7 +70,9 @@ class _Dynamics:
 
     def link_length(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """L [m] and ∂L/∂q."""
-        length, _, dL, _, _ = link_kinematics(self.model, self.data, self.frames, q, q * 0)
+        length, _, dL, _, _ = link_kinematics(
+            self.model, self.data, self.frames, q, np.zeros_like(q)
+        )
         return length, dL
 
     def __call__(self, x: np.ndarray, tau: np.ndarray, taut: bool) -> np.ndarray:

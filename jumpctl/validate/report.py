@@ -330,14 +330,19 @@ def linearisation_note(linear: dict) -> str | None:
     if linear["stance_growth_per_joint"] is None or not linear["phases"]:
         return None
     worst = max(linear["phases"], key=lambda p: p["max_rate_per_s_median"])
-    return (
+    head = (
         f"The project's own model, linearised about the recorded stance with the torques held "
         f"(jumpctl.validate.linear), grows a start error of one joint "
         f"{linear['stance_growth_per_joint']:.1f}x by take-off over "
-        f"{linear['stance_duration_s']:.3f} s; the fastest phase ({worst['contact']}) is "
-        f"unstable at {worst['max_rate_per_s_median']:.1f} 1/s (median; e-folding "
-        f"{(worst['e_folding_time_s'] or float('nan')) * 1e3:.0f} ms): a feedback that holds "
-        "this plan needs a bandwidth above it."
+        f"{linear['stance_duration_s']:.3f} s"
+    )
+    if worst["e_folding_time_s"] is None:  # no phase with a positive median rate
+        return head + "; no phase is unstable (median rate <= 0)."
+    return head + (
+        f"; the fastest phase ({worst['contact']}) is unstable at "
+        f"{worst['max_rate_per_s_median']:.1f} 1/s (median; e-folding "
+        f"{worst['e_folding_time_s'] * 1e3:.0f} ms): a feedback that holds this plan needs a "
+        "bandwidth above it."
     )
 
 

@@ -119,6 +119,9 @@ def test_report_includes_the_validation(result):
     assert main(["report", str(result)]) == 0
     md = (result / "report.md").read_text()
     assert "MuJoCo tracked" in md and "validation.png" in md and "stale" not in md
+    # the project's own open-loop estimate is shown also when MuJoCo's (open mode) was not run
+    row = next(line for line in md.splitlines() if "open-loop growth of a start error" in line)
+    assert "x (linearised)" in row
     with np.load(result / "trajectory.npz") as z:
         arrays = {k: z[k] for k in z.files}
     arrays["tau"] = arrays["tau"] * 1.01

@@ -99,3 +99,15 @@ def test_a_recording_without_a_stance_sample_to_linearise(jump_result_dir):
     lin = open_loop_linearisation(rec, leg)
     assert lin["phases"] == [] and lin["stance_growth_per_joint"] is None
     assert linearisation_note(lin) is None
+
+
+def test_the_note_of_a_stance_with_no_unstable_phase():
+    """A median rate <= 0 has no e-folding time: the note says so instead of 'nan ms'."""
+    from jumpctl.validate.report import linearisation_note
+
+    phase = {"contact": "flat_foot", "max_rate_per_s_median": -0.5, "e_folding_time_s": None}
+    lin = {"phases": [phase], "stance_growth_per_joint": 0.9, "stance_duration_s": 0.1}
+    note = linearisation_note(lin)
+    assert "no phase is unstable" in note and "nan" not in note
+    phase |= {"max_rate_per_s_median": 20.0, "e_folding_time_s": 0.05}
+    assert "unstable at 20.0 1/s" in linearisation_note(lin) and "50 ms" in linearisation_note(lin)
