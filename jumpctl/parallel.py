@@ -17,7 +17,7 @@ import os
 import signal
 import sys
 
-__all__ = ["process_pool"]
+__all__ = ["process_pool", "stop_pool"]
 
 _PR_SET_PDEATHSIG = 1
 
@@ -43,3 +43,22 @@ def process_pool(max_workers: int) -> cf.ProcessPoolExecutor:
     return cf.ProcessPoolExecutor(
         max_workers=max_workers, initializer=_worker_init, initargs=(os.getpid(),)
     )
+
+
+def stop_pool(executor: cf.Executor) -> None:
+    """Stop an executor now: cancel its queued tasks and, for a process pool, kill its workers.
+
+    ``shutdown(cancel_futures=True)`` alone lets the running tasks finish, and the interpreter
+    waits for them at exit: Ctrl-C on ``jumpctl solve`` took 164-281 s to return while the
+    starts ran on. The workers hold no result the parent needs (they write nothing), so they
+    are killed (SIGKILL) and reaped before this returns.
+    """
+    procs = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        try:
+            proc.kill()
+        except (OSError, ValueError):  # already gone
+            pass
+    for proc in procs:
+        proc.join(timeout=2.0)

@@ -61,7 +61,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 from jumpctl.ocp.compiled import cache_key, compiled_library, default_cache_dir
-from jumpctl.ocp.library import PhaseLibrary, heel_z_of_state, impact_functions
+from jumpctl.ocp.library import PhaseLibrary, heel_z_of_state, impact_functions, shared_library
 from jumpctl.ocp.phases import (
     Continuity,
     FixedStart,
@@ -453,7 +453,7 @@ class JumpOcp:
     ) -> None:
         t0 = time.perf_counter()
         self.leg, self.s = leg, settings
-        self.lib = PhaseLibrary(
+        self.lib = shared_library(
             leg, settings.actuators, settings.damping_N_s_per_m, settings.flight_stop_fraction
         )
         self.transcription = make_transcription(settings.transcription, settings.substeps)

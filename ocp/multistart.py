@@ -27,6 +27,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
+from jumpctl.ocp.guesses import (
+    GUESSES,
+    GuessSource,
+    chapter_layout,
+    guess_sources,
+    initial_guess_times,
+    start_times,
+)
 from jumpctl.ocp.jump import LAYOUTS, JumpOcp, JumpOcpSettings
 from jumpctl.ocp.mesh import KEEP_BASIN_IPOPT
 from jumpctl.ocp.replay import dynamics_gaps
@@ -35,14 +43,20 @@ from jumpctl.ocp.solution import OcpSolution
 from jumpctl.exceptions import OcpError, ParameterError
 from jumpctl.model.leg import Contact, LegModel
 from jumpctl.model.posture import squat_posture
-from jumpctl.parallel import process_pool
-from jumpctl.sim.robot import SimulationConfig, simulate
+from jumpctl.parallel import process_pool, stop_pool
 
 __all__ = [
     "OcpError",
     "Candidate",
     "SerialExecutor",
+    "GuessSource",
+    "GUESSES",
     "solve_jump",
+    "multistart",
+    "best_start",
+    "start_candidates",
+    "guess_sources",
+    "leg_of",
     "check_feasible_start",
     "initial_guess_times",
 ]
@@ -62,11 +76,12 @@ class SerialExecutor(Executor):
 
 @dataclass(frozen=True)
 class Candidate:
-    """One start: a layout, a time scale of the guess and an initial stiffness."""
+    """One start: a layout, a time scale of the guess, an initial stiffness and its guess."""
 
     layout: str
     time_scale: float
     stiffness_guess: float | None = None
+    guess: str = "controller"
 
 
 def check_feasible_start(leg: LegModel, settings: JumpOcpSettings) -> None:
@@ -86,54 +101,36 @@ def check_feasible_start(leg: LegModel, settings: JumpOcpSettings) -> None:
             )
 
 
-def initial_guess_times(
-    layout: str, heel_off_s: float, takeoff_s: float, scale: float
-) -> list[float]:
-    """Phase durations of a guess from a simulated jump's heel-off and take-off times."""
-    th = max(heel_off_s, 0.02)
-    tt = max(takeoff_s, th + 0.02)
-    base = {
-        "no_link": [th, 0.5 * (tt - th), 0.5 * (tt - th)],
-        "flat": [0.5 * th, 0.5 * th, tt - th],
-        "toe": [th, 0.5 * (tt - th), 0.5 * (tt - th)],
-    }[layout]
-    return [scale * x for x in base]
-
-
-def _guess_source(settings: JumpOcpSettings, leg: LegModel):
-    """A simulated jump of the same robot (controller of jumpctl.simulate), or None."""
-    cfg = SimulationConfig(
-        link=None,
-        actuators=settings.actuators,
-        squat=settings.squat,
-        friction_coefficient=settings.friction_coefficient,
-        urdf_path=settings.urdf_path,
-    )
-    try:
-        r = simulate(cfg, leg)
-    except ParameterError:
-        return None
-    s = r.summary
-    if not s["took_off"]:
-        return None
-    return r.arrays, s["heel_off_time_s"] or 0.4 * s["takeoff_time_s"], s["takeoff_time_s"]
-
-
-def _static_guess(leg: LegModel, settings: JumpOcpSettings):
-    q = squat_posture(leg, settings.squat)
-    tau = pin.computeGeneralizedGravity(
-        leg.models[Contact.FLAT_FOOT], leg.datas[Contact.FLAT_FOOT], q
-    )
-    t = np.linspace(0.0, 0.3, 31)
-    q6 = np.tile(np.concatenate([np.zeros(3), q]), (t.size, 1))
-    return {"t": t, "q": q6, "v": np.zeros_like(q6), "tau": np.tile(tau, (t.size, 1))}, 0.15, 0.3
-
-
 def _starts(base: JumpOcpSettings, layout: str, scales, stiffness_guesses) -> list[tuple]:
-    """(time scale, stiffness guess) of every start of a layout."""
+    """(time scale, stiffness guess) of every start of a layout from the controller's guess."""
     if layout == "no_link" or base.stiffness_N_per_m is not None:
         return [(s, base.stiffness_N_per_m) for s in scales]
     return [(s, k) for s in scales for k in stiffness_guesses]
+
+
+#: The NLPs a worker process has built, by their settings (a start reuses its layout's NLP:
+#: IPOPT keeps no state between two solves of one solver, so a start's result does not depend
+#: on what its worker solved before, which a test checks; a build costs 0.3-0.6 s).
+_BUILT: dict[str, JumpOcp] = {}
+_LEGS: dict[str, LegModel] = {}
+
+
+def _problem(settings: JumpOcpSettings, compiled: bool) -> JumpOcp:
+    """This process's NLP of ``settings`` (built on first use)."""
+    key = repr((settings, compiled))
+    if key not in _BUILT:
+        if len(_BUILT) >= 12:  # mesh rounds and studies bring new meshes: keep a few
+            _BUILT.pop(next(iter(_BUILT)))
+        _BUILT[key] = JumpOcp(leg_of(settings), settings, compiled=compiled)
+    return _BUILT[key]
+
+
+def leg_of(settings: JumpOcpSettings) -> LegModel:
+    """This process's leg model of ``settings`` (its URDF and the actuators' armature)."""
+    key = repr((settings.urdf_path, settings.actuators))
+    if key not in _LEGS:
+        _LEGS[key] = LegModel(settings.urdf_path, armature_kg_m2=settings.actuators.armature())
+    return _LEGS[key]
 
 
 def _solve_starts(
@@ -142,57 +139,56 @@ def _solve_starts(
     starts: tuple[tuple[float, float | None], ...],
     compiled: bool = False,
     max_dynamics_gap: float = 0.1,
+    source: GuessSource | None = None,
+    guess: str = "controller",
 ):
-    """Build one layout's NLP once and solve it from each (time scale, stiffness guess).
+    """Solve one layout's NLP from each (time scale, stiffness guess) of one guess source.
 
-    Runs in a worker process. Returns one (solution, first solve, static start) triple per
-    start: the first solve is the continuation's optimum at the guessed stiffness (a link
-    layout with the stiffness free), None otherwise; the static start is, for a no-link start
-    from the squat at rest, its three solves by name (``direct``, ``without_flight``,
+    Runs in a worker process (the layout's NLPs are built once per process, see
+    :func:`_problem`). Returns one (solution, first solve, static start) triple per start:
+    the first solve is the continuation's optimum at the guessed stiffness (a link layout
+    with the stiffness free), None otherwise; the static start is, for a no-link start from
+    the squat at rest, its three solves by name (``direct``, ``without_flight``,
     ``then_flight``; the solution is the better valid of the first and the last), None
-    otherwise. ``max_dynamics_gap`` is :func:`solve_jump`'s.
+    otherwise. ``max_dynamics_gap`` is :func:`solve_jump`'s; ``source`` the guess (default:
+    the controller's, simulated here).
     """
-    leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
     settings = replace(base, layout=layout)
     if layout == "no_link":
         settings = replace(settings, stiffness_N_per_m=None, activation_time_s=None)
-    source = _guess_source(settings, leg)
-    arrays, th, tt = source or _static_guess(leg, settings)
+    leg = leg_of(settings)
+    if source is None:
+        source = guess_sources(base, leg, (layout,))["controller"]
+    arrays, tt = source.arrays, source.takeoff_s
     continuation = layout != "no_link" and settings.stiffness_N_per_m is None
-    ocp = JumpOcp(leg, settings, compiled=compiled)
+    ocp = _problem(settings, compiled)
     # a static first guess has no take-off: its flight is 20 ms at rest, and from it IPOPT
     # ended on tiptoe (human, no link: 0.07-0.10 m from 6 such starts). Such a start is also
     # solved without the flight first (the take-off state's ballistic apex), then with the
     # flight from that optimum (0.222-0.233 m from 5 time scales), and the better kept
     takeoff_first = None
-    if layout == "no_link" and source is None and settings.flight != "none":
-        takeoff_first = JumpOcp(leg, replace(settings, flight="none"), compiled=compiled)
+    if layout == "no_link" and source.static and settings.flight != "none":
+        takeoff_first = _problem(replace(settings, flight="none"), compiled)
     keep = None
     if continuation:
         keep_opts = (*settings.ipopt_options, *KEEP_BASIN_IPOPT.items())
-        keep = JumpOcp(leg, replace(settings, ipopt_options=keep_opts), compiled=compiled)
-    lo, hi = settings.phase_duration_bounds_s
+        keep = _problem(replace(settings, ipopt_options=keep_opts), compiled)
     out = []
     for scale, k_guess in starts:
-        times = [float(np.clip(x, lo, hi)) for x in initial_guess_times(layout, th, tt, scale)]
-        if settings.activation_time_s is not None:  # put the boundary where it must be
-            n_before = 1 if layout == "flat" else 2
-            total = sum(times)
-            times[n_before - 1] = max(settings.activation_time_s - sum(times[: n_before - 1]), lo)
-            times[-1] = max(total - sum(times[:-1]), lo)
+        times = start_times(settings, source, guess, scale)
         flight_start = None
         if settings.flight != "none":  # the source's own flight from its take-off
             flight_start = tt
-        guess = (arrays["t"], arrays["q"], arrays["v"], arrays["tau"], times)
+        guess_args = (arrays["t"], arrays["q"], arrays["v"], arrays["tau"], times)
         if not continuation:
             x0 = ocp.guess_from_trajectory(
-                *guess, stiffness=k_guess or 10000.0, flight_start_s=flight_start
+                *guess_args, stiffness=k_guess or 10000.0, flight_start_s=flight_start
             )
             direct = ocp.solve(x0)
             if takeoff_first is None:
                 out.append((direct, None, None))
                 continue
-            first = takeoff_first.solve(takeoff_first.guess_from_trajectory(*guess))
+            first = takeoff_first.solve(takeoff_first.guess_from_trajectory(*guess_args))
             then = ocp.solve(_seed(ocp, first))
             kept = max(
                 (direct, then),
@@ -210,8 +206,8 @@ def _solve_starts(
         # the stiffness released from there (the free problem's decision vector is the fixed
         # one's with k in front), first in that optimum's basin, then, if that fails or ends
         # lower, with IPOPT's own start, keeping the better
-        fixed = JumpOcp(leg, replace(settings, stiffness_N_per_m=k_guess), compiled=compiled)
-        at_k = fixed.solve(fixed.guess_from_trajectory(*guess, flight_start_s=flight_start))
+        fixed = _problem(replace(settings, stiffness_N_per_m=k_guess), compiled)
+        at_k = fixed.solve(fixed.guess_from_trajectory(*guess_args, flight_start_s=flight_start))
         x_k = np.concatenate([[k_guess], at_k.x])
         sol = keep.solve(x_k)
         if not sol.success or (at_k.success and sol.apex_m < at_k.apex_m):
@@ -257,7 +253,31 @@ def _seed(ocp: JumpOcp, sol: OcpSolution) -> np.ndarray:
     )
 
 
-def solve_jump(
+def start_candidates(
+    base: JumpOcpSettings,
+    layouts: tuple[str, ...],
+    time_scales: tuple[float, ...],
+    stiffness_guesses: tuple[float, ...],
+    sources: dict[str, GuessSource],
+) -> list[Candidate]:
+    """Every start of a multistart, in the order of its table.
+
+    Per layout the controller guess at each time scale (and stiffness guess, for a free
+    stiffness); then the chapter's link jump (:func:`guess_sources`) if its layout is tried.
+    """
+    cands = [
+        Candidate(lay, ts, k)
+        for lay in layouts
+        for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
+    ]
+    chapter = sources.get("chapter_link")
+    if chapter is not None and chapter_layout(chapter) in layouts:
+        k = base.stiffness_N_per_m or chapter.stiffness_N_per_m
+        cands.append(Candidate(chapter_layout(chapter), 1.0, k, "chapter_link"))
+    return cands
+
+
+def multistart(
     base: JumpOcpSettings,
     layouts: tuple[str, ...],
     time_scales: tuple[float, ...] = (1.0, 0.8),
@@ -267,8 +287,8 @@ def solve_jump(
     max_dynamics_gap: float = 0.1,
     compiled: bool = False,
     progress: Callable[[str], None] | None = None,
-) -> tuple[OcpSolution, list[dict]]:
-    """Solve every (layout, guess) start and return the best optimum and the whole table.
+) -> tuple[list[OcpSolution], list[dict]]:
+    """Solve every start (:func:`start_candidates`); every solution and the whole table.
 
     Args:
         base: Settings shared by all starts (the layout is overridden per start).
@@ -281,12 +301,13 @@ def solve_jump(
         max_dynamics_gap: A converged start counts only if re-integrating its push-off's
             intervals with Pinocchio moves no state by more than this (rad, rad/s mixed).
         compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
-        progress: Called with one line of text as each layout's starts finish.
+        progress: Called with one line of text as each start finishes.
 
-    Raises:
-        OcpError: no start converged (carries the best iterate).
+    Returns:
+        (solutions, table): one per start, in the table's order; a row's ``valid`` says
+        whether its start counts (converged, push-off gap within ``max_dynamics_gap``).
     """
-    leg = LegModel(base.urdf_path, armature_kg_m2=base.actuators.armature())
+    leg = leg_of(base)
     check_feasible_start(leg, base)
     if not layouts:
         raise ParameterError("layouts", layouts, "need at least one phase layout")
@@ -298,26 +319,29 @@ def solve_jump(
     for ts in time_scales:
         if not (math.isfinite(ts) and ts > 0):
             raise ParameterError("time_scales", time_scales, "must be positive")
-    cands = [
-        Candidate(lay, ts, k)
-        for lay in layouts
-        for ts, k in _starts(base, lay, time_scales, stiffness_guesses)
-    ]
-    # One task per start: the starts' solve times differ by 10x (5…70 s on the default
-    # solve), and a task per layout, or per (layout, time scale), left one worker running
-    # the slowest starts in a row; building a layout's NLP again costs well under a second.
-    # The link layouts' starts go first (the slowest: 7–65 s against 3–5 s without the
-    # link), so that the short ones fill the gaps at the end; the table keeps cands' order.
+    sources = guess_sources(base, leg, layouts)
+    cands = start_candidates(base, layouts, time_scales, stiffness_guesses, sources)
+    # One task per start: the starts' solve times differ by 10x, and a task per layout left
+    # one worker running the slowest starts in a row. The link layouts' starts go first (the
+    # slowest), so that the short ones fill the gaps at the end; the table keeps cands' order.
     order = sorted(range(len(cands)), key=lambda i: cands[i].layout == "no_link")
-    tasks = [(cands[i].layout, ((cands[i].time_scale, cands[i].stiffness_guess),)) for i in order]
     own = executor is None
     if own:
         n = workers or os.cpu_count() or 1
-        executor = process_pool(min(n, len(tasks)))  # workers die with this process
+        executor = process_pool(min(n, len(cands)))  # workers die with this process
     try:
         futures = [
-            executor.submit(_solve_starts, base, lay, starts, compiled, max_dynamics_gap)
-            for lay, starts in tasks
+            executor.submit(
+                _solve_starts,
+                base,
+                cands[i].layout,
+                ((cands[i].time_scale, cands[i].stiffness_guess),),
+                compiled,
+                max_dynamics_gap,
+                sources[cands[i].guess],
+                cands[i].guess,
+            )
+            for i in order
         ]
         if progress is not None:
             done, best = 0, -math.inf
@@ -334,7 +358,7 @@ def solve_jump(
             ((sols[i], at_k[i], static[i]),) = f.result()
     except BaseException:  # Ctrl-C or a failed start: do not wait for the other solves
         if own:
-            executor.shutdown(wait=False, cancel_futures=True)  # workers die with us
+            stop_pool(executor)
         raise
     if own:
         executor.shutdown()
@@ -344,6 +368,7 @@ def solve_jump(
             "layout": c.layout,
             "time_scale": c.time_scale,
             "stiffness_guess_N_per_m": c.stiffness_guess,
+            "guess": c.guess,
             **_solve_record(s, standing),
             "stiffness_N_per_m": s.stiffness_N_per_m,
             "activation_time_s": s.activation_time_s,
@@ -366,9 +391,44 @@ def solve_jump(
     for row, s, gap in zip(table, sols, gaps, strict=True):
         row["dynamics_gap"] = gap
         row["valid"] = _valid(s, gap, max_dynamics_gap)
-    ok = [i for i, s in enumerate(sols) if table[i]["valid"]]
+    return sols, table
+
+
+def best_start(sols: list[OcpSolution], table: list[dict], rows=None) -> int | None:
+    """Index of the best valid start among ``rows`` (default all), None if there is none.
+
+    The highest apex (rounded to 1 nm, so that equal optima compare equal on every
+    machine), the first such start on a tie.
+    """
+    ok = [i for i in (range(len(sols)) if rows is None else rows) if table[i]["valid"]]
     if not ok:
-        best = max(range(len(sols)), key=lambda i: sols[i].apex_m)
-        raise OcpError(sols[best])
-    best = max(ok, key=lambda i: (round(sols[i].apex_m, 9), -i))
+        return None
+    return max(ok, key=lambda i: (round(sols[i].apex_m, 9), -i))
+
+
+def solve_jump(
+    base: JumpOcpSettings,
+    layouts: tuple[str, ...],
+    time_scales: tuple[float, ...] = (1.0, 0.8),
+    executor: Executor | None = None,
+    workers: int | None = None,
+    stiffness_guesses: tuple[float, ...] = (2000.0, 20000.0),
+    max_dynamics_gap: float = 0.1,
+    compiled: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[OcpSolution, list[dict]]:
+    """Solve every start and return the best optimum and the whole table.
+
+    The arguments are :func:`multistart`'s.
+
+    Raises:
+        OcpError: no start converged (carries the best iterate).
+    """
+    sols, table = multistart(
+        base, layouts, time_scales, executor, workers, stiffness_guesses, max_dynamics_gap,
+        compiled, progress,
+    )  # fmt: skip
+    best = best_start(sols, table)
+    if best is None:
+        raise OcpError(sols[max(range(len(sols)), key=lambda i: sols[i].apex_m)])
     return sols[best], table

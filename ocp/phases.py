@@ -81,9 +81,26 @@ def one_blas_thread() -> int | None:
     return 1
 
 
-def ipopt_options(max_iter: int, extra: tuple[tuple[str, object], ...] = ()) -> dict:
-    """IPOPT's options of every programme (quiet, adaptive barrier, tol 1e-6).
+#: IPOPT's linear solver and its settings for every programme: MUMPS with the approximate
+#: minimum degree ordering and without MUMPS's own row/column scaling. With IPOPT's defaults
+#: (ordering chosen by MUMPS, scaling on) MUMPS's factorisations of the jump's indefinite KKT
+#: systems delayed many pivots and reported inertias that made IPOPT regularise the Hessian in
+#: almost every iteration: one ``toe`` start at a fixed stiffness took 476 iterations and
+#: 44.7 s, and 85 iterations and 1.9 s with these (ending higher, 0.5409 against 0.5380 m);
+#: the first ``no_link`` start 135 iterations / 5.5 s against 123 / 3.1 s. The measurements
+#: are in the README's speed table (``scripts/bench_ocp.py --linear-solvers``).
+LINEAR_SOLVER_OPTIONS: dict[str, object] = {
+    "linear_solver": "mumps",
+    "mumps_pivot_order": 0,
+    "mumps_scaling": 0,
+    "mumps_permuting_scaling": 0,
+}
 
+
+def ipopt_options(max_iter: int, extra: tuple[tuple[str, object], ...] = ()) -> dict:
+    """IPOPT's options of every programme (quiet, adaptive barrier, tol 1e-6, MUMPS).
+
+    The linear solver's settings are :data:`LINEAR_SOLVER_OPTIONS`; ``extra`` overrides any.
     Also sets CasADi's BLAS to one thread (:func:`one_blas_thread`).
     """
     one_blas_thread()
@@ -94,6 +111,7 @@ def ipopt_options(max_iter: int, extra: tuple[tuple[str, object], ...] = ()) -> 
         "acceptable_tol": 1e-4,
         "mu_strategy": "adaptive",
         "sb": "yes",
+        **LINEAR_SOLVER_OPTIONS,
     }
     ipopt.update(dict(extra))
     return ipopt

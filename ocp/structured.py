@@ -48,6 +48,13 @@ class _Packed:
     H: ca.Function  # (z, mu) -> d2(mu . y)/dz2
     nz: int
     ny: int
+    native: bool = False  # J and H are the compiled twins
+
+
+#: This process's packed functions by (native, name, id of the function), with the function
+#: itself: a function of a shared phase library (:func:`jumpctl.ocp.library.shared_library`)
+#: is differentiated, and its compiled twins loaded, once per process.
+_PACKED: dict[tuple, tuple[ca.Function, _Packed]] = {}
 
 
 @dataclass
@@ -81,6 +88,10 @@ class StructuredNlp:
         key = fn.name()
         if key in self._packed:
             return self._packed[key]
+        shared = _PACKED.get((self.native, key, id(fn)))
+        if shared is not None:  # this process differentiated (and compiled) it already
+            self._packed[key] = shared[1]
+            return shared[1]
         zs = []
         for i in range(fn.n_in()):
             if fn.size2_in(i) != 1:
@@ -99,6 +110,7 @@ class StructuredNlp:
             ny=int(y.numel()),
         )
         self._packed[key] = packed
+        _PACKED[(self.native, key, id(fn))] = (fn, packed)  # fn kept alive: its id stays its own
         return packed
 
     def call(self, fn: ca.Function, m: int, *args) -> list[ca.MX]:
@@ -143,12 +155,15 @@ class StructuredNlp:
         """
         from jumpctl.ocp.compiled import native_functions
 
-        packed = list(self._packed.values())
+        packed = [p for p in self._packed.values() if not p.native]
+        if not packed:  # every one was loaded before, in this process
+            self.native_used = True
+            return
         loaded = native_functions([(p.J, p.H) for p in packed])
         if loaded is None:
             return
         for p, (J, H) in zip(packed, loaded, strict=True):
-            p.J, p.H = J, H
+            p.J, p.H, p.native = J, H, True
         self.native_used = True
 
     def finalize(self, w: ca.MX, f: ca.MX, g: ca.MX) -> tuple[dict, dict]:
@@ -197,10 +212,14 @@ class StructuredNlp:
         b = vals[1 + len(terms) : 1 + 2 * len(terms)]
         Q = vals[1 + 2 * len(terms)]
         P = vals[2 + 2 * len(terms) :]
-        # the NLP in w alone
-        outer = ca.Function("outer", outer_in, [f, g])
-        Y = [t.packed.F.map(t.m)(t.Z) for t in terms]
-        f_w, g_w = outer(w, *[ca.vec(y) for y in Y])
+        # the NLP in w alone; the objective through the few terms it uses (the take-off's
+        # apex, the flight's effort), so that IPOPT's f and ∇f do not evaluate every
+        # interval's function (∇f cost 1.5 ms of an iteration's 8 ms of callbacks)
+        Y = [ca.vec(t.packed.F.map(t.m)(t.Z)) for t in terms]
+        used = [j for j, bt in enumerate(b) if bt.nnz() > 0]
+        outer_f = ca.Function("outer_f", [w, *[Yvs[j] for j in used]], [f])
+        f_w = outer_f(w, *[Y[j] for j in used])
+        g_w = ca.Function("outer_g", outer_in, [g])(w, *Y)
         nlp = {"x": w, "f": f_w, "g": g_w}
         # constraint Jacobian
         p = ca.MX.sym("p", 0)

@@ -18,17 +18,35 @@ time) and the time to the converged optimum beside the single solve, in the same
 ``--multistart`` also the whole default ``jumpctl solve`` pipeline (every layout and guess,
 then the refinement of the best) against the multistart alone.
 
+With ``--main-job`` it times instead the whole default ``jumpctl solve`` as a user runs it
+(a fresh process per run, wall and CPU time of the process and its workers), alternating with
+the same command of a reference version of the code (``--reference REV``, a git revision,
+exported into a temporary directory and imported from there), ``--repeat`` times each, and
+prints the medians, their ratio and each run's optimum (jump height, layout, design) so that
+"faster" and "the same answer" are measured in the same run. ``--cold`` gives every run an
+empty cache of compiled functions (``JUMPCTL_CACHE``): the first run on a fresh machine.
+
 Usage: python scripts/bench_ocp.py [--repeat 5] [--layout flat] [--nodes 15]
        [--transcription collocation] [--no-reference] [--casadi-derivatives] [--compiled]
        [--no-refine] [--multistart] [--expand]
+       python scripts/bench_ocp.py --main-job [--reference REV] [--repeat 3] [--cold]
+       [--solve-args "--no-link"] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import shlex
+import shutil
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import casadi as ca
 from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
@@ -99,8 +117,120 @@ def _print(name: str, r: dict, repeat: int, goal: bool) -> None:
     print("  in IPOPT's callbacks: " + ", ".join(f"{p} {t:.3f} s" for p, t in r["parts"].items()))
 
 
+def _export(rev: str, into: Path) -> Path:
+    """The package of git revision ``rev`` laid out importable under ``into`` (its root)."""
+    repo = Path(__file__).resolve().parents[1]
+    into.mkdir(parents=True, exist_ok=True)
+    tar = subprocess.run(
+        ["git", "-C", str(repo), "archive", rev, "jumpctl", "ocp", "urdf"],
+        check=True,
+        capture_output=True,
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=tar, check=True)
+    # the installed layout: the top-level ocp/ and urdf/ are jumpctl.ocp and jumpctl.urdf
+    (into / "ocp").rename(into / "jumpctl" / "ocp")
+    (into / "urdf").rename(into / "jumpctl" / "urdf")
+    return into
+
+
+def _timed_solve(pythonpath: str | None, args: list[str], out: Path, cache: str | None) -> dict:
+    """One ``jumpctl solve`` in a fresh process: wall and CPU [s] and its optimum."""
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath
+    if cache:
+        env["JUMPCTL_CACHE"] = cache
+    cmd = [sys.executable, "-m", "jumpctl", "solve", *args, "--force", "--out", str(out)]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read().decode(errors="replace")
+    proc.stdout.close()
+    proc.stderr.close()
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"bench: {' '.join(cmd)} failed:\n{err[-2000:]}")
+    s = json.loads((out / "summary.json").read_text())
+    return {
+        "wall_s": wall,
+        # the process and its reaped workers
+        "cpu_s": usage.ru_utime + usage.ru_stime,
+        "jump_height_m": s["plan"]["jump_height_m"],
+        "replay_jump_height_m": s["replay"]["jump_height_m"],
+        "layout": s["layout"],
+        "stiffness_N_per_m": s["stiffness_N_per_m"],
+        "activation_time_s": s["activation_time_s"],
+        "intervals": (s.get("mesh") or {"rounds": [{"intervals": None}]})["rounds"][-1][
+            "intervals"
+        ],
+        "converged": (s.get("mesh") or {}).get("converged"),
+    }
+
+
+def _main_job(a) -> int:
+    """The default ``jumpctl solve``, this code against ``--reference``, alternated."""
+    args = shlex.split(a.solve_args)
+    work = Path(tempfile.mkdtemp(prefix="bench_main_job_"))
+    versions = {"current": None}
+    if a.reference:
+        versions[f"reference {a.reference}"] = str(_export(a.reference, work / "reference"))
+    runs: dict[str, list[dict]] = {name: [] for name in versions}
+    for path in versions.values():  # warm the caches (compiled functions, models)
+        if not a.cold:
+            _timed_solve(path, args, work / "warm", None)
+    for i in range(a.repeat):
+        order = list(versions.items())
+        for name, path in order if i % 2 == 0 else order[::-1]:
+            cache = str(work / f"cache_{len(runs[name])}_{name[:3]}") if a.cold else None
+            r = _timed_solve(path, args, work / f"run_{i}", cache)
+            runs[name].append(r)
+            print(
+                f"{name}: run {len(runs[name])}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s "
+                f"CPU; jump {r['jump_height_m']:.5f} m ({r['layout']}, k "
+                f"{r['stiffness_N_per_m']}, t_a {r['activation_time_s']}), replay "
+                f"{r['replay_jump_height_m']:.5f} m, {r['intervals']} intervals",
+                flush=True,
+            )
+    print(f"jumpctl solve {a.solve_args} ({'cold' if a.cold else 'warm'} cache), {a.repeat} runs:")
+    table = {}
+    for name, rs in runs.items():
+        w = sorted(r["wall_s"] for r in rs)
+        c = sorted(r["cpu_s"] for r in rs)
+        hs = [r["jump_height_m"] for r in rs]
+        table[name] = {
+            "wall_median_s": statistics.median(w),
+            "wall_min_s": w[0],
+            "wall_max_s": w[-1],
+            "cpu_median_s": statistics.median(c),
+            "jump_heights_m": hs,
+            "runs": rs,
+        }
+        print(
+            f"  {name}: wall median {statistics.median(w):.1f} s (min {w[0]:.1f}, max "
+            f"{w[-1]:.1f}), CPU median {statistics.median(c):.1f} s; jump heights "
+            f"{min(hs):.6f}..{max(hs):.6f} m (spread {max(hs) - min(hs):.1e} m)"
+        )
+    if a.reference:
+        cur, ref = (table[n] for n in versions)
+        ratio = ref["wall_median_s"] / cur["wall_median_s"]
+        dh = (cur["jump_heights_m"][0] - ref["jump_heights_m"][0]) / ref["jump_heights_m"][0]
+        print(f"  ratio reference / current (wall medians): {ratio:.2f}")
+        print(f"  optimum current vs reference: {100 * dh:+.3f} %")
+        table["ratio_reference_over_current"] = ratio
+    if a.json:
+        Path(a.json).write_text(json.dumps(table, indent=2) + "\n")
+    shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--main-job", action="store_true", help="time the whole jumpctl solve")
+    ap.add_argument("--reference", default=None, help="--main-job: git revision to compare")
+    ap.add_argument("--cold", action="store_true", help="--main-job: empty cache every run")
+    ap.add_argument("--solve-args", default="", help="--main-job: extra jumpctl solve flags")
+    ap.add_argument("--json", default=None, help="--main-job: write the numbers here")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--layout", default="flat", choices=["no_link", "flat", "toe"])
     ap.add_argument("--nodes", type=int, default=15)
@@ -122,6 +252,8 @@ def main(argv: list[str] | None = None) -> int:
         "--multistart", action="store_true", help="also time the whole default jumpctl solve"
     )
     a = ap.parse_args(argv)
+    if a.main_job:
+        return _main_job(a)
     settings = JumpOcpSettings(layout=a.layout, nodes=a.nodes, transcription=a.transcription)
     leg = LegModel(armature_kg_m2=settings.actuators.armature())
     sim = simulate(SimulationConfig(link=None), leg)

@@ -319,11 +319,11 @@ def _positive_list(flag: str, text: str) -> tuple[float, ...]:
 
 def _solve(a: argparse.Namespace) -> int:
     from jumpctl.ocp.checks import violation_text
-    from jumpctl.ocp.mesh import refine_jump
-    from jumpctl.ocp.multistart import OcpError, solve_jump
+    from jumpctl.ocp.multistart import OcpError
     from jumpctl.ocp.presets import jump_setup
     from jumpctl.ocp.replay import dynamics_gaps, replay
     from jumpctl.ocp.report import solution_summary, write_solution
+    from jumpctl.ocp.search import optimal_jump
 
     if not (math.isfinite(a.mesh_tol) and a.mesh_tol > 0):
         raise ParameterError("--mesh-tol", a.mesh_tol, "must be a finite number > 0")
@@ -374,24 +374,20 @@ def _solve(a: argparse.Namespace) -> int:
     say = _progress_printer(a, t0)
     if say is not None:
         say(f"solving {len(layouts)} layouts ({', '.join(layouts)}) from several starts each")
+    candidates = None
     try:
-        sol, table = solve_jump(
+        found = optimal_jump(
             base,
             layouts,
             workers=a.workers,
             compiled=a.compile,
             time_scales=time_scales,
             stiffness_guesses=k_guesses or setup.stiffness_guesses_N_per_m,
+            mesh_tol=a.mesh_tol,
+            max_refinements=a.max_refinements,
             progress=say,
         )
-        sol, mesh = refine_jump(
-            leg,
-            sol,
-            a.mesh_tol,
-            a.max_refinements,
-            wall_s=time.perf_counter() - t0,
-            progress=say,
-        )
+        sol, table, mesh, candidates = found.solution, found.table, found.mesh, found.candidates
     except OcpError as exc:
         stop_if_interrupted()
         failed, sol, table = exc, exc.solution, []
@@ -399,6 +395,7 @@ def _solve(a: argparse.Namespace) -> int:
     rep = replay(leg, sol)
     summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
     summary["mesh"] = mesh
+    summary["search"] = candidates
     summary["solver"]["total_time_s"] = time.perf_counter() - t0
     write_solution(a.out, summary, rep.arrays, sol)
     if human:
