@@ -286,7 +286,7 @@ def multistart(
     stiffness_guesses: tuple[float, ...] = (2000.0, 20000.0),
     max_dynamics_gap: float = 0.1,
     compiled: bool = False,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[str, int, int, str], None] | None = None,
 ) -> tuple[list[OcpSolution], list[dict]]:
     """Solve every start (:func:`start_candidates`); every solution and the whole table.
 
@@ -301,7 +301,7 @@ def multistart(
         max_dynamics_gap: A converged start counts only if re-integrating its push-off's
             intervals with Pinocchio moves no state by more than this (rad, rad/s mixed).
         compiled: Solve compiled NLPs (see :class:`~jumpctl.ocp.jump.JumpOcp`).
-        progress: Called with one line of text as each start finishes.
+        progress: Called as ``progress("starts", done, total, note)`` as the starts finish.
 
     Returns:
         (solutions, table): one per start, in the table's order; a row's ``valid`` says
@@ -345,12 +345,13 @@ def multistart(
         ]
         if progress is not None:
             done, best = 0, -math.inf
+            progress("starts", 0, len(futures), f"{len(futures)} starts")
             for f in as_completed(futures):
                 done += 1
                 ok = [x.apex_m for x, _, _ in f.result() if x.success]
                 best = max([best, *ok])
                 shown = f"{best - leg.standing_com_height_m:.4f} m" if best > -math.inf else "-"
-                progress(f"{done}/{len(futures)} starts solved; best jump so far {shown}")
+                progress("starts", done, len(futures), f"best jump so far {shown}")
         sols: list = [None] * len(cands)
         at_k: list = [None] * len(cands)
         static: list = [None] * len(cands)
@@ -415,7 +416,7 @@ def solve_jump(
     stiffness_guesses: tuple[float, ...] = (2000.0, 20000.0),
     max_dynamics_gap: float = 0.1,
     compiled: bool = False,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[str, int, int, str], None] | None = None,
 ) -> tuple[OcpSolution, list[dict]]:
     """Solve every start and return the best optimum and the whole table.
 

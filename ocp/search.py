@@ -23,8 +23,10 @@ import math
 import os
 from collections.abc import Callable
 from concurrent.futures import Executor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+from jumpctl.ocp.compiled import cache_key, default_cache_dir
+from jumpctl.ocp.jump import JumpOcp, JumpOcpSettings
 from jumpctl.ocp.mesh import MAX_REFINEMENTS, MESH_TOL, refine_jump, validate_mesh_options
 from jumpctl.ocp.multistart import best_start, leg_of, multistart
 from jumpctl.ocp.solution import OcpSolution
@@ -32,7 +34,7 @@ from jumpctl.ocp.solution import OcpSolution
 from jumpctl.exceptions import OcpError
 from jumpctl.parallel import process_pool, stop_pool
 
-__all__ = ["JumpSearch", "optimal_jump", "FAMILIES"]
+__all__ = ["JumpSearch", "optimal_jump", "prepare_functions", "FAMILIES"]
 
 #: The design families whose best start is refined: the layouts of each.
 FAMILIES: dict[str, tuple[str, ...]] = {"no_link": ("no_link",), "link": ("flat", "toe")}
@@ -57,13 +59,56 @@ class JumpSearch:
     candidates: list[dict]
 
 
+def prepare_functions(
+    base: JumpOcpSettings,
+    layouts: tuple[str, ...],
+    compiled: bool = False,
+    progress: Callable[[str, int, int, str], None] | None = None,
+) -> bool:
+    """Build each layout's NLP once in this process if this problem is new to this machine.
+
+    The first build of a problem's functions compiles them to C (about half a minute on two
+    cores, then cached, see :func:`jumpctl.ocp.compiled.native_functions`). Done here, before
+    the workers start, the compilation uses every core at once and is announced; the workers
+    then load the cached libraries. A marker file per problem (its settings, layouts, URDF,
+    the optimiser's sources and CasADi's version) records that it was done.
+
+    Returns:
+        Whether the functions were built here (the marker was missing).
+    """
+    from jumpctl.model import fast
+
+    if not fast.enabled():
+        return False
+    leg = leg_of(base)
+    key = cache_key(repr(base), repr(tuple(layouts)), leg.urdf_path.read_text())
+    marker = default_cache_dir() / "blocks" / f"ready_{key}"
+    if marker.is_file():
+        return False
+    for n, layout in enumerate(layouts):
+        if progress is not None:
+            progress("compile", n, len(layouts), "compiling the optimiser's functions (once)")
+        settings = replace(base, layout=layout)
+        if layout == "no_link":
+            settings = replace(settings, stiffness_N_per_m=None, activation_time_s=None)
+        JumpOcp(leg, settings, compiled=compiled)
+    if progress is not None:
+        progress("compile", len(layouts), len(layouts), "compiled")
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:  # a read-only cache: the next run builds here again
+        pass
+    return True
+
+
 def _refine(sol: OcpSolution, mesh_tol: float, max_refinements: int, wall_s: float):
     """Refine one candidate (in a worker process)."""
     return refine_jump(leg_of(sol.settings), sol, mesh_tol, max_refinements, wall_s=wall_s)
 
 
 def optimal_jump(
-    base,
+    base: JumpOcpSettings,
     layouts: tuple[str, ...],
     *,
     time_scales: tuple[float, ...] = (1.0, 0.8),
@@ -74,7 +119,7 @@ def optimal_jump(
     mesh_tol: float = MESH_TOL,
     max_refinements: int = MAX_REFINEMENTS,
     max_dynamics_gap: float = 0.1,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[str, int, int, str], None] | None = None,
 ) -> JumpSearch:
     """The optimal jump: the multistart, then the refinement of each family's best start.
 
@@ -90,12 +135,14 @@ def optimal_jump(
         max_refinements: Refinement rounds of each candidate.
         max_dynamics_gap: A start counts only if its push-off's re-integration gap is within
             this.
-        progress: Called with one line of text as the stages advance.
+        progress: Called as ``progress(stage, done, total, note)`` as the stages advance
+            (``"compile"``, ``"starts"``, ``"refinement"``).
 
     Raises:
         OcpError: no start converged (carries the best iterate).
     """
     validate_mesh_options(mesh_tol, max_refinements)
+    prepare_functions(base, layouts, compiled, progress)
     own = executor is None
     if own:
         n_starts = max(4, len(layouts) * len(time_scales))
@@ -113,6 +160,9 @@ def optimal_jump(
         if not picks:
             raise OcpError(sols[max(range(len(sols)), key=lambda i: sols[i].apex_m)])
         wall = max(sols[i].build_time_s + sols[i].solve_time_s for _, i in picks)
+        if progress is not None:
+            names = ", ".join(f"{fam} ({table[i]['layout']})" for fam, i in picks)
+            progress("refinement", 0, len(picks), f"refining the best of each family: {names}")
         futures = {
             executor.submit(_refine, sols[i], mesh_tol, max_refinements, wall): k
             for k, (_, i) in enumerate(picks)
@@ -124,10 +174,8 @@ def optimal_jump(
             if progress is not None:
                 fam, sol = picks[k][0], refined[k][0]
                 standing = leg_of(sol.settings).standing_com_height_m
-                progress(
-                    f"{n}/{len(picks)} candidates refined: {fam} "
-                    f"{sol.apex_m - standing:.4f} m on {sol.n_intervals} intervals"
-                )
+                note = f"{fam} {sol.apex_m - standing:.4f} m on {sol.n_intervals} intervals"
+                progress("refinement", n, len(picks), note)
     except BaseException:  # Ctrl-C or a failure: stop the workers now
         if own:
             stop_pool(executor)

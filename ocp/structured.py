@@ -81,6 +81,10 @@ class StructuredNlp:
         self._packed: dict[str, _Packed] = {}
         self._terms: list[_Term] = []
         self.native = native
+        from jumpctl.model import fast
+
+        # the key of this process's shared packs: compiled twins only where they may be used
+        self._compiled = bool(native and fast.enabled())
         #: Whether the derivatives are evaluated compiled (set by :meth:`finalize`).
         self.native_used = False
 
@@ -88,7 +92,7 @@ class StructuredNlp:
         key = fn.name()
         if key in self._packed:
             return self._packed[key]
-        shared = _PACKED.get((self.native, key, id(fn)))
+        shared = _PACKED.get((self._compiled, key, id(fn)))
         if shared is not None:  # this process differentiated (and compiled) it already
             self._packed[key] = shared[1]
             return shared[1]
@@ -110,7 +114,7 @@ class StructuredNlp:
             ny=int(y.numel()),
         )
         self._packed[key] = packed
-        _PACKED[(self.native, key, id(fn))] = (fn, packed)  # fn kept alive: its id stays its own
+        _PACKED[(self._compiled, key, id(fn))] = (fn, packed)  # fn kept alive: its id stays its own
         return packed
 
     def call(self, fn: ca.Function, m: int, *args) -> list[ca.MX]:

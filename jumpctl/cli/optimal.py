@@ -19,6 +19,7 @@ from jumpctl.cli.common import (
     positive_int,
     stop_if_interrupted,
 )
+from jumpctl.cli.progress import StageBar
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.results import write_result
 from jumpctl.ocp.jump import STIFFNESS_BOUNDS_N_PER_M
@@ -188,7 +189,7 @@ def add_parsers(sub) -> None:
     o.add_argument(
         "--no-progress",
         action="store_true",
-        help="no progress lines on stderr (they are shown only on a terminal anyway)",
+        help="no progress bars on stderr (they are drawn only on a terminal anyway)",
     )
 
     la = sub.add_parser(
@@ -293,17 +294,6 @@ FIELDS = {
 }
 
 
-def _progress_printer(a: argparse.Namespace, t0: float):
-    """A ``progress(text)`` callback printing ``[12.3 s] text`` on a terminal (else None)."""
-    if a.no_progress or not sys.stderr.isatty():
-        return None
-
-    def say(text: str) -> None:
-        print(f"[{time.perf_counter() - t0:6.1f} s] {text}", file=sys.stderr, flush=True)
-
-    return say
-
-
 def _positive_list(flag: str, text: str) -> tuple[float, ...]:
     """Comma-separated finite positive numbers, at least one, or a ParameterError."""
     try:
@@ -339,6 +329,8 @@ def _solve(a: argparse.Namespace) -> int:
                 a.stiffness_guesses,
                 "needs a free link stiffness (not with --no-link or --stiffness)",
             )
+    bar = StageBar(not a.no_progress)
+    bar("setup", 0, 1, f"the {a.model} model and its first guesses")
     human = a.model == "human"
     subject = None
     if human:
@@ -371,9 +363,6 @@ def _solve(a: argparse.Namespace) -> int:
     base, layouts, leg = setup.settings, setup.layouts, setup.leg
     failed, mesh = None, None
     t0 = time.perf_counter()
-    say = _progress_printer(a, t0)
-    if say is not None:
-        say(f"solving {len(layouts)} layouts ({', '.join(layouts)}) from several starts each")
     candidates = None
     try:
         found = optimal_jump(
@@ -385,12 +374,14 @@ def _solve(a: argparse.Namespace) -> int:
             stiffness_guesses=k_guesses or setup.stiffness_guesses_N_per_m,
             mesh_tol=a.mesh_tol,
             max_refinements=a.max_refinements,
-            progress=say,
+            progress=bar,
         )
         sol, table, mesh, candidates = found.solution, found.table, found.mesh, found.candidates
     except OcpError as exc:
         stop_if_interrupted()
         failed, sol, table = exc, exc.solution, []
+    finally:
+        bar.close()
     stop_if_interrupted()
     rep = replay(leg, sol)
     summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
