@@ -139,7 +139,9 @@ def read_c3d(path: str | Path) -> C3dFile:
     p = c["parameters"]
     pts = np.asarray(c["data"]["points"], float)
     ana = np.asarray(c["data"]["analogs"], float)
-    fr = float(np.ravel(_value(p["POINT"], "RATE", [0.0]))[0] or c["header"]["points"]["frame_rate"])
+    fr = float(
+        np.ravel(_value(p["POINT"], "RATE", [0.0]))[0] or c["header"]["points"]["frame_rate"]
+    )
     fa = float(np.ravel(_value(p.get("ANALOG", {}), "RATE", [0.0]) or [0.0])[0] or 0.0)
     if fa <= 0 or ana.size == 0:
         raise DataError(path, "ANALOG", "the file has no analog data (no force plate, no EMG)")

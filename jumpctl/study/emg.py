@@ -39,7 +39,7 @@ from scipy import signal
 from jumpctl.exceptions import DataError
 from jumpctl.study.csvdata import check_rate, read_columns
 
-__all__ = ["EmgAnalysis", "analyze_emg"]
+__all__ = ["EmgAnalysis", "analyze_emg", "analyze_emg_signal"]
 
 
 def _ramp(t, onset, rise, rest, level):
@@ -127,7 +127,26 @@ def analyze_emg(
         DataError: bad file, sampling below 500 Hz, or a record with no burst.
     """
     d = read_columns(path, ("time_s", "emg_V"), min_rows=200)
-    t, x = d["time_s"], d["emg_V"]
+    return analyze_emg_signal(
+        path, d["time_s"], d["emg_V"], until_s, band_Hz, lowpass_Hz, threshold, "column 'emg_V'"
+    )
+
+
+def analyze_emg_signal(
+    path: str | Path,
+    t: np.ndarray,
+    x: np.ndarray,
+    until_s: float | None = None,
+    band_Hz: tuple[float, float] = (1.0, 200.0),
+    lowpass_Hz: float = 15.0,
+    threshold: float = 0.95,
+    what: str = "EMG",
+) -> EmgAnalysis:
+    """:func:`analyze_emg` on a signal already read (``path`` and ``what`` name it in errors).
+
+    Raises:
+        DataError: sampling below 500 Hz or not uniform, or a record with no burst.
+    """
     fs = check_rate(path, t, None, min_rate_Hz=500.0)
     nyq = fs / 2
     hi = min(band_Hz[1], 0.9 * nyq)
@@ -137,7 +156,7 @@ def analyze_emg(
     env = signal.filtfilt(b, a, np.abs(xf))
     win = t <= until_s if until_s is not None else np.ones_like(t, bool)
     if win.sum() < 10 or float(np.max(env[win])) <= 0:
-        raise DataError(path, "column 'emg_V'", "carries no signal before take-off")
+        raise DataError(path, what, "carries no signal before take-off")
     k = int(np.argmax(np.where(win, env, -np.inf)))
     peak = float(env[k])
     # the burst: the run above a quarter of the way from rest to peak that holds the maximum,
@@ -168,14 +187,14 @@ def analyze_emg(
     if ratio < _MIN_SNR:
         raise DataError(
             path,
-            "column 'emg_V'",
+            what,
             f"has no burst: its envelope peaks at only {ratio:.1f}x its resting level "
             f"(need {_MIN_SNR:.0f}x)",
         )
     if (s1 - s0) / fs < _MIN_BURST_S:
         raise DataError(
             path,
-            "column 'emg_V'",
+            what,
             f"has no burst: above a quarter of its peak for {(s1 - s0) / fs * 1e3:.0f} ms",
         )
     # the chapter's rule taken literally: last crossing of 95 % of the maximum before it

@@ -74,9 +74,7 @@ def _crossing(t: np.ndarray, x: np.ndarray, i: int, level: float) -> float:
     return float(t[i] if d == 0 else t[i] + (level - x[i]) / d * (t[i + 1] - t[i]))
 
 
-def flight_runs(
-    below: np.ndarray, dt: float, gap_s: float = FLIGHT_GAP_S
-) -> list[tuple[int, int]]:
+def flight_runs(below: np.ndarray, dt: float, gap_s: float = FLIGHT_GAP_S) -> list[tuple[int, int]]:
     """Runs [start, end) of ``below``, joined across gaps shorter than ``gap_s``."""
     starts, ends = _runs(below)
     out: list[list[int]] = []
@@ -91,8 +89,10 @@ def flight_runs(
 def quietest_window(
     F: np.ndarray, dt: float, lo: int, hi: int, min_level: float, window_s: float = WEIGHING_S
 ) -> tuple[int, int] | None:
-    """[start, end) of the window of ``window_s`` in [lo, hi) with the lowest SD and a mean of
-    at least ``min_level`` (None if there is none)."""
+    """The quietest window: [start, end) of ``window_s`` in [lo, hi), lowest SD, mean >= min_level.
+
+    Returns None if no window qualifies.
+    """
     n = int(round(window_s / dt))
     if hi - lo < n:
         return None
@@ -195,9 +195,7 @@ def detect_jumps(
     sd_f = _robust_sd(F[mid])
     thr = max(5 * sd_f, MIN_THRESHOLD_N)
     flights = [
-        (a, b)
-        for a, b in flight_runs(F < thr, dt)
-        if MIN_FLIGHT_S <= (b - a) * dt <= MAX_FLIGHT_S
+        (a, b) for a, b in flight_runs(F < thr, dt) if MIN_FLIGHT_S <= (b - a) * dt <= MAX_FLIGHT_S
     ]
     if not flights:
         raise DataError(

@@ -121,7 +121,9 @@ def read_storage(path: str | Path) -> PlateForces:
     try:
         k = next(i for i, ln in enumerate(lines) if ln.strip().lower() == "endheader")
     except StopIteration:
-        raise DataError(path, "header", "no 'endheader' line (not an OpenSim storage file)") from None
+        raise DataError(
+            path, "header", "no 'endheader' line (not an OpenSim storage file)"
+        ) from None
     labels = _split(lines[k + 1]) if k + 1 < len(lines) else []
     low = [lab.lower() for lab in labels]
     if "time" not in low:
