@@ -138,10 +138,44 @@ def _offsets(t, plates, flights, dt) -> tuple[list[np.ndarray], dict]:
     return offs, info
 
 
+def _standing_drift(t, F, dt, flights, info) -> np.ndarray:
+    """With one flight: the drift between quiet standing before it and after landing [N].
+
+    The subject's load is the same standing before and after, so a difference between the two
+    quiet levels is the plate's drift (applied only when the after-landing window is as quiet
+    as the one before and within 10 % of it; with several flights their offsets already
+    carry the drift).
+    """
+    zero = np.zeros_like(F)
+    if len(flights) != 1:
+        return zero
+    a, b = flights[0]
+    before = quietest_window(F, dt, 0, a - int(round(0.3 / dt)), BODY_MIN_N)
+    after = quietest_window(F, dt, b + int(round(0.5 / dt)), len(F), BODY_MIN_N, 0.4)
+    if before is None or after is None:
+        return zero
+    fb, fa = F[before[0] : before[1]], F[after[0] : after[1]]
+    if np.std(fa) > 3 * max(np.std(fb), 1.0) or abs(fa.mean() - fb.mean()) > 0.1 * fb.mean():
+        return zero
+    tb, ta = t[before[0] : before[1]].mean(), t[after[0] : after[1]].mean()
+    rate = float((fa.mean() - fb.mean()) / (ta - tb))
+    info["offset_from"] = "flight, drift from quiet standing before and after"
+    info["standing_drift_N_per_s"] = rate
+    return rate * (t - t[a:b].mean())
+
+
 def _first_guess(path, F: np.ndarray, dt: float) -> tuple[float, float]:
     """Lowest level and the quiet standing level of the raw summed force [N]."""
     smooth = ndimage.uniform_filter1d(F, max(int(round(0.01 / dt)), 1))
     low = float(np.percentile(smooth, 0.5))
+    high = float(np.percentile(smooth, 99.5))
+    if high - low < BODY_MIN_N:
+        raise DataError(
+            path,
+            "flight phase",
+            f"none found in {0:.3f}-{len(F) * dt:.3f} s: the force never falls more than "
+            f"{high - low:.0f} N below its highest level (a body weight is needed)",
+        )
     q = quietest_window(F, dt, 0, len(F), low + BODY_MIN_N)
     if q is None:
         raise DataError(
@@ -178,8 +212,17 @@ def detect_jumps(
     raw = np.sum(plates, axis=0)
     low, stand = _first_guess(path, raw, dt)
     smooth = ndimage.uniform_filter1d(raw, max(int(round(0.01 / dt)), 1))
-    cand = flight_runs(smooth < low + 0.2 * (stand - low), dt)
-    cand = [(a, b) for a, b in cand if MIN_FLIGHT_S <= (b - a) * dt <= MAX_FLIGHT_S]
+    runs = flight_runs(smooth < low + 0.2 * (stand - low), dt)
+    cand = [(a, b) for a, b in runs if MIN_FLIGHT_S <= (b - a) * dt <= MAX_FLIGHT_S]
+    short = [(a, b) for a, b in runs if (b - a) * dt < MIN_FLIGHT_S]
+    if not cand and short:
+        a, b = max(short, key=lambda r: r[1] - r[0])
+        raise DataError(
+            path,
+            "flight phase",
+            f"the longest, at {t[a]:.3f} s, is only {(b - a) * dt * 1e3:.0f} ms long, need "
+            f">= {MIN_FLIGHT_S * 1e3:.0f} ms",
+        )
     if not cand:
         raise DataError(
             path,
@@ -193,6 +236,14 @@ def detect_jumps(
     F = np.sum(zeroed, axis=0)
     mid = np.concatenate([np.arange(a + (b - a) // 10, b - (b - a) // 10) for a, b in cand])
     sd_f = _robust_sd(F[mid])
+    if sd_f > 0.05 * (stand - low):
+        raise DataError(
+            path,
+            "flight phase",
+            f"not flat: the unloaded plate's force varies by {sd_f:.0f} N (SD) in "
+            f"{t[cand[0][0]]:.3f}-{t[cand[0][1] - 1]:.3f} s, over 5 % of the body weight",
+        )
+    F = F - _standing_drift(t, F, dt, cand, off_info)
     thr = max(5 * sd_f, MIN_THRESHOLD_N)
     flights = [
         (a, b) for a, b in flight_runs(F < thr, dt) if MIN_FLIGHT_S <= (b - a) * dt <= MAX_FLIGHT_S
@@ -241,6 +292,14 @@ def _one_jump(path, t, F, dt, g, a, b, prev_land, thr, j, common) -> PlateAnalys
     k_q0, k_q1 = q
     W = float(np.mean(F[k_q0:k_q1]))
     sd_q = float(np.std(F[k_q0:k_q1]))
+    if sd_q > 0.02 * W:
+        raise DataError(
+            path,
+            f"{name}: quiet standing",
+            f"none: the quietest {WEIGHING_S:.1f} s window ({t[k_q0]:.3f}-{t[k_q1 - 1]:.3f} s) "
+            f"varies by {sd_q:.0f} N (SD), over 2 % of the body weight; the subject must stand "
+            "still for a second before the jump",
+        )
     m = W / g
     if not 20.0 <= m <= 250.0:
         raise DataError(path, f"{name}: body mass", f"{m:.1f} kg from the weighing is implausible")

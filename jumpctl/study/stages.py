@@ -109,9 +109,9 @@ def events_stage(trial: Trial, gravity_mps2: float = 9.81) -> list[PlateAnalysis
     Raises:
         DataError: a record that cannot be analysed (the event, threshold and window named).
     """
-    from jumpctl.study.plate import analyze_force
+    from jumpctl.study.events import detect_jumps
 
-    return [analyze_force(trial.source, trial.t, trial.force_N, gravity_mps2)]
+    return detect_jumps(trial.source, trial.t, trial.plates_N, gravity_mps2)
 
 
 def activation_stage(
