@@ -9,13 +9,13 @@ import argparse
 import contextlib
 import json
 import math
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from jumpctl.cli import lab
 from jumpctl.cli.common import (
     add_executor_flags,
     add_human_link_flags,
@@ -222,10 +222,10 @@ def add_parsers(sub) -> None:
     a.add_argument(
         "--plate",
         type=Path,
-        required=True,
         help="force plate CSV: time_s + force_z_N (or several force_z*_N, summed), or one "
-        "plain column of force with --rate",
+        "plain column of force with --rate (or give --c3d or --force-file)",
     )
+    lab.add_trial_flags(a)
     a.add_argument(
         "--rate",
         type=finite,
@@ -371,6 +371,7 @@ def prepare(a: argparse.Namespace) -> None:
             raise ParameterError("--emg-rise", a.emg_rise, "must be 0-0.2 s")
         if a.activation_time is not None and a.activation_time < 0:
             raise ParameterError("--activation-time", a.activation_time, "must be >= 0 s")
+    lab.prepare(a)
     if a.command == "analyze" and a.rate is not None and not a.rate > 0:
         raise ParameterError("--rate", a.rate, "must be a sampling rate > 0 Hz")
     if a.command in ("analyze", "simulate-human"):
@@ -507,52 +508,7 @@ def run(a: argparse.Namespace) -> int:
         )
         return 0
     if a.command == "analyze":
-        from jumpctl.study.lab import analyze_session
-
-        HumanSubject(a.height_m, 70.0, a.sex)  # validates the stature first
-        with executor_from_flag(a.executor) as ex:
-            s = analyze_session(
-                a.plate,
-                a.ankle,
-                a.emg,
-                a.out,
-                a.height_m,
-                a.sex,
-                vibration=a.vibration,
-                vibration_inertia_kg_m2=a.vibration_inertia,
-                k_ga_N_per_m=a.k_ga,
-                emg_lowpass_Hz=a.emg_lowpass,
-                executor=ex,
-                workers=a.workers,
-                progress=not a.no_progress,
-                plate_rate_Hz=a.rate,
-                link_engagement=a.link_engagement,
-                link_law=a.link_law,
-                toe_pivot=a.toe_pivot,
-                soleus=a.soleus,
-                gastrocnemius=a.gastrocnemius,
-                soleus_fibre=a.soleus_fibre,
-                muscle_parameters=a.muscle_parameters,
-                ankle_moment_decay_s=a.ankle_moment_decay,
-            )
-        for step in s["skipped"]:
-            print(f"jumpctl analyze: skipped {step}", file=sys.stderr)
-
-        def num(key: str, fmt: str) -> str:
-            return "n/a" if s.get(key) is None else format(s[key], fmt)
-
-        parts = (
-            f"mass {s['body_mass_kg']:.2f} kg",
-            f"jump {s['measured_jump_height_m']:.3f} m above standing (flight "
-            f"{s['jump_height_impulse_m']:.3f} m by impulse, "
-            f"{s['jump_height_flight_time_m']:.3f} m by flight time)",
-            f"activation {num('activation_time_s', '.3f')} s",
-            f"simulated {num('simulated_jump_height_m', '.3f')} m",
-            f"optimum {num('optimal_jump_height_m', '.3f')} m at k_AT "
-            f"{num('optimal_stiffness_N_per_m', '.3g')} N/m",
-        )
-        print(", ".join(parts) + f" -> {a.final_out}")
-        return 0
+        return lab.run_analyze(a)
     if a.command == "sweep":
         from jumpctl.study.sweep import SweepSpec, cohort, study
 

@@ -44,6 +44,7 @@ KINDS = (
     "human-model",
     "synth-session",
     "analyze",
+    "analyze-batch",
     "sweep",
     "stiffness-study",
 )
