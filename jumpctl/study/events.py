@@ -269,8 +269,10 @@ def detect_jumps(
         if a < 1 or b >= len(t):
             raise DataError(
                 path,
-                f"jump {j + 1}",
-                f"its flight at {t[min(a, len(t) - 1)]:.3f} s touches the record's edge",
+                f"jump {j + 1}: landing" if a >= 1 else f"jump {j + 1}: take-off",
+                f"not found: the unloaded run from {t[min(a, len(t) - 1)]:.3f} s (flight "
+                f"threshold {thr:.1f} N) reaches the record's edge at "
+                f"{t[0 if a < 1 else -1]:.3f} s",
             )
         out.append(_one_jump(path, t, F, dt, g, a, b, prev_land, thr, j, common))
         prev_land = b

@@ -227,3 +227,22 @@ def test_no_quiet_standing_before_a_take_off_names_the_window():
     with pytest.raises(DataError, match="quiet standing.*s window") as e:
         detect_jumps("x.csv", t, [F])
     assert "array(" not in str(e.value)
+
+
+# --- the stages one by one -------------------------------------------------------------------
+
+
+def test_activation_and_comparison_stages_alone():
+    from jumpctl.study.lab import comparison_stage
+    from jumpctl.study.stages import activation_stage
+
+    truth = json.loads(FIXTURE.with_suffix(".json").read_text())
+    tr = read_c3d_trial(FIXTURE, _labels(truth))
+    (pa,) = events_stage(tr)
+    em = activation_stage(tr, pa)
+    assert abs(em.activation_time_s - truth["jumps"][0]["activation_time_s"]) < 0.03
+    assert activation_stage(read_c3d_trial(FIXTURE), pa) is None
+    model = subject_stage(pa, truth["height_m"])
+    s = comparison_stage(pa, em, model, None, has_ankle=False)
+    assert s["body_mass_kg"] == pa.body_mass_kg and s["activation_time_s"] == em.activation_time_s
+    assert s["simulated_jump_height_m"] is None and "--ankle" in s["not_available"]["simulation"]
