@@ -15,7 +15,10 @@ analyses each (:class:`~jumpctl.study.plate.PlateAnalysis`). The steps, in order
 3. **Body weight** (Street et al. 2001, J Appl Biomech 17:43; McMahon et al. 2018, Strength
    Cond J 40:96): the mean force of the quietest 1 s window (lowest SD; windows on a 10 ms
    step) between the previous landing (+0.5 s) and the take-off (−0.3 s) that carries a body
-   (mean at least 200 N above the unloaded plate). m = W/g.
+   (mean at least 200 N above the unloaded plate). m = W/g. A record whose quiet standing is
+   shorter than 1 s is weighed over the quietest 0.5 s or 0.25 s instead, and says so
+   (``weighing_window_s``, ``weighing_window_as_the_method_asks``); none of them quiet
+   (SD over 2 % of W) is refused.
 4. **Movement onset** (Owen et al. 2014, J Strength Cond Res 28:1552): the force departs from W
    by more than 5 SD of the weighing window; the departure that leads into the jump is found
    backwards from the take-off (out-of-band runs joined across in-band returns shorter than
@@ -53,6 +56,8 @@ MIN_FLIGHT_S = 0.1
 MAX_FLIGHT_S = 1.2
 FLIGHT_GAP_S = 0.02
 WEIGHING_S = 1.0
+#: weighing windows tried in turn [s]: the method's 1 s, then shorter (``weighing_window_s``)
+WEIGHING_FALLBACK_S = (WEIGHING_S, 0.5, 0.25)
 ONSET_SD = 5.0
 ONSET_STEP_BACK_S = 0.03
 ONSET_RETURN_S = 0.05
@@ -150,7 +155,7 @@ def _standing_drift(t, F, dt, flights, info) -> np.ndarray:
     if len(flights) != 1:
         return zero
     a, b = flights[0]
-    before = quietest_window(F, dt, 0, a - int(round(0.3 / dt)), BODY_MIN_N)
+    before = quietest_window(F, dt, 0, a - int(round(0.3 / dt)), BODY_MIN_N, 0.4)
     after = quietest_window(F, dt, b + int(round(0.5 / dt)), len(F), BODY_MIN_N, 0.4)
     if before is None or after is None:
         return zero
@@ -283,7 +288,11 @@ def _one_jump(path, t, F, dt, g, a, b, prev_land, thr, j, common) -> PlateAnalys
     name = f"jump {j + 1} (take-off near {t[a]:.3f} s)"
     lo = prev_land + int(round(0.5 / dt)) if prev_land else 0
     hi = a - int(round(0.3 / dt))
-    q = quietest_window(F, dt, lo, hi, thr + BODY_MIN_N)
+    q = None
+    for win in WEIGHING_FALLBACK_S:  # 1 s as the method asks; shorter only if the record is
+        q = quietest_window(F, dt, lo, hi, thr + BODY_MIN_N, win)  # too short for it (flagged)
+        if q is not None and np.std(F[q[0] : q[1]]) <= 0.02 * np.mean(F[q[0] : q[1]]):
+            break
     if q is None:
         raise DataError(
             path,
@@ -367,6 +376,8 @@ def _one_jump(path, t, F, dt, g, a, b, prev_land, thr, j, common) -> PlateAnalys
         "unloaded_level_N": 0.0,
         "quiet_noise_sd_N": sd_q,
         "quiet_window_s": [float(t[k_q0]), float(t[k_q1 - 1])],
+        "weighing_window_s": (k_q1 - k_q0) * dt,
+        "weighing_window_as_the_method_asks": bool((k_q1 - k_q0) * dt >= WEIGHING_S - dt),
         "onset_band_N": band,
         "onset_departure_s": float(t[k_dep]),
         "peak_force_N": float(np.max(push)) if push.size else float("nan"),
