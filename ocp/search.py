@@ -51,12 +51,14 @@ class JumpSearch:
         candidates: One record per refined candidate: family, layout, start (row of
             ``table``), jump height on the first mesh and refined [m], refinement rounds,
             intervals, converged, chosen.
+        refined: The refined optimum of each candidate, by family.
     """
 
     solution: OcpSolution
     table: list[dict]
     mesh: dict
     candidates: list[dict]
+    refined: dict[str, OcpSolution]
 
 
 def prepare_functions(
@@ -205,4 +207,5 @@ def optimal_jump(
     sol, mesh = refined[chosen]
     if not math.isfinite(sol.apex_m):  # pragma: no cover - IPOPT returned NaN
         raise OcpError(sol)
-    return JumpSearch(sol, table, mesh, candidates)
+    by_family = {fam: r[0] for (fam, _), r in zip(picks, refined, strict=True)}
+    return JumpSearch(sol, table, mesh, candidates, by_family)

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from jumpctl import __version__
-from jumpctl.cli import human, lab, optimal, validate, viewing
+from jumpctl.cli import human, lab, optimal, study, validate, viewing
 from jumpctl.cli import simulate as simulate_cmd
 from jumpctl.cli.common import INTERRUPTED, stop_if_interrupted
 from jumpctl.exceptions import JumpctlError, ParameterError, SimulationError
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="jumpctl", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"jumpctl {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    for family in (simulate_cmd, optimal, viewing, human, validate, lab):
+    for family in (simulate_cmd, optimal, study, viewing, human, validate, lab):
         family.add_parsers(sub)
     return p
 
@@ -39,6 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: into place at the end (sweeps resume in place instead: see :func:`jumpctl.io.resultdir.claim`)
 STAGED_KINDS = {
     "simulate": "simulate",
+    "study": "study",
     "solve": "solve",
     "land": "land",
     "simulate-human": "simulate-human",
@@ -92,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     INTERRUPTED.clear()
     previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
-        for family in (simulate_cmd, optimal, viewing, human, validate, lab):
+        for family in (simulate_cmd, optimal, study, viewing, human, validate, lab):
             if args.command in family.COMMANDS:
                 return _run(args, family)
         raise ParameterError("command", args.command, "unknown")  # pragma: no cover

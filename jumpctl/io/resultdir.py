@@ -47,6 +47,7 @@ KINDS = (
     "analyze-batch",
     "sweep",
     "stiffness-study",
+    "study",
 )
 
 _HIDDEN_PREFIXES = (".",)
