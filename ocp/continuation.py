@@ -83,6 +83,14 @@ def _warm(ocp: JumpOcp, prev: OcpSolution) -> np.ndarray:
     return np.clip(np.asarray(prev.x, dtype=float), ocp.lbw, ocp.ubw)
 
 
+def _duals(ocp: JumpOcp, prev: OcpSolution) -> tuple:
+    """``prev``'s multipliers if they fit ``ocp`` (the same NLP but for its bounds)."""
+    lam_x, lam_g = prev.lam_x, prev.lam_g
+    if lam_x is None or lam_g is None or lam_x.size != ocp.n_w or lam_g.size != ocp.lbg.size:
+        return None, None
+    return lam_x, lam_g
+
+
 def _record(point: ChainPoint, sol: OcpSolution, status: dict, t0: float) -> dict:
     leg = leg_of(sol.settings)
     return {
@@ -129,7 +137,7 @@ def continue_chain(
             base = replace(base, stiffness_N_per_m=None, activation_time_s=None)
         keep = tuple(dict(base.ipopt_options, **KEEP_BASIN_IPOPT).items())
         ocp = JumpOcp(leg, replace(base, ipopt_options=keep))
-        sol = ocp.solve(_warm(ocp, prev))
+        sol = ocp.solve(_warm(ocp, prev), *_duals(ocp, prev))
         if not sol.success:
             retry = JumpOcp(leg, replace(base, ipopt_options=tuple(WARM_START_IPOPT.items())))
             sol = retry.solve(_warm(retry, prev))

@@ -730,14 +730,33 @@ class JumpOcp:
         return np.clip(x, self.lbw, self.ubw)
 
     # ------------------------------------------------------------ solve
-    def solve(self, x0: np.ndarray) -> OcpSolution:
-        """Run IPOPT from ``x0``; returns the solution (also when IPOPT fails)."""
+    def solve(
+        self,
+        x0: np.ndarray,
+        lam_x0: np.ndarray | None = None,
+        lam_g0: np.ndarray | None = None,
+    ) -> OcpSolution:
+        """Run IPOPT from ``x0``; returns the solution (also when IPOPT fails).
+
+        Args:
+            x0: Initial decision vector.
+            lam_x0: Initial multipliers of the variable bounds (a warm start of this NLP).
+            lam_g0: Initial multipliers of the constraint rows.
+        """
         t0 = time.perf_counter()
-        res = self.solver(x0=x0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
+        duals = {}
+        if lam_x0 is not None:
+            duals["lam_x0"] = lam_x0
+        if lam_g0 is not None:
+            duals["lam_g0"] = lam_g0
+        res = self.solver(x0=x0, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg, **duals)
         solve_time = time.perf_counter() - t0
         stats = self.solver.stats()
         xs = np.asarray(res["x"]).ravel()
-        return self._unpack(xs, stats, solve_time)
+        sol = self._unpack(xs, stats, solve_time)
+        sol.lam_x = np.asarray(res["lam_x"]).ravel()
+        sol.lam_g = np.asarray(res["lam_g"]).ravel()
+        return sol
 
     def _unpack(self, xs: np.ndarray, stats: dict, solve_time: float) -> OcpSolution:
         s = self.s

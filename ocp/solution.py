@@ -55,6 +55,8 @@ class OcpSolution(SolverRecord):
         x: Raw decision vector (for warm starts).
         acc: Hermite–Simpson accelerations of every interval at its start, middle and end,
             (n_intervals × 3 × 6) in air coordinates [m/s², rad/s²] (None for shooting).
+        lam_x: IPOPT's multipliers of the variable bounds (for warm starts of the same NLP).
+        lam_g: IPOPT's multipliers of the constraint rows (likewise).
     """
 
     apex_m: float
@@ -69,6 +71,8 @@ class OcpSolution(SolverRecord):
     contact_of_node: np.ndarray
     x: np.ndarray
     acc: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
 
     @property
     def n_intervals(self) -> int:
