@@ -1,6 +1,7 @@
 """The human-jump commands of ``jumpctl`` (§2 of the chapter).
 
-``human-model``, ``simulate-human``, ``synth-session``, ``analyze`` and ``sweep``.
+``human-model``, ``simulate-human``, ``synth-session`` and ``sweep``; ``analyze`` is registered
+in its place from :mod:`jumpctl.cli.lab`, with the other lab commands.
 """
 
 from __future__ import annotations
@@ -29,6 +30,15 @@ from jumpctl.cli.common import (
     positive,
     positive_int,
 )
+from jumpctl.cli.human_flags import (
+    add_decay_flag,
+    add_engagement_flag,
+    add_gastrocnemius_flag,
+    add_link_law_flag,
+    add_soleus_flag,
+    add_toe_pivot_flag,
+    check_muscle_flags,
+)
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import write_result
@@ -39,99 +49,12 @@ from jumpctl.model.human import (
     HumanSubject,
     write_human_urdf,
 )
-from jumpctl.model.link import LINK_LAWS, Activation
+from jumpctl.model.link import Activation
 from jumpctl.model.muscle import MUSCLE_PARAMETER_SETS
 
 __all__ = ["COMMANDS", "add_parsers", "run"]
 
 _LINK = HumanLink()
-
-
-def _add_toe_pivot_flag(p) -> None:
-    p.add_argument(
-        "--toe-pivot",
-        choices=("mtp", "toe_tip"),
-        default="mtp",
-        help="the foot's virtual joint with the ground: mtp (default; the first "
-        "metatarsophalangeal joint) or toe_tip (the chapter's 'tip of the foot')",
-    )
-
-
-def _add_engagement_flag(p) -> None:
-    p.add_argument(
-        "--link-engagement",
-        choices=("handover", "slack"),
-        default="handover",
-        help="how the link engages at activation: handover (default; the link takes over the "
-        "ankle moment, pre-stretched) or slack (the chapter's eq. 1: rest length = |BC| then)",
-    )
-
-
-def _add_decay_flag(p) -> None:
-    p.add_argument(
-        "--ankle-moment-decay",
-        type=float,
-        default=None,
-        metavar="S",
-        help="with --link-engagement slack: the ankle moment applied at activation decays with "
-        "this time constant [s] instead of stopping at once (a muscle's deactivation, e.g. "
-        "0.05; departs from requirement 4; isometric gastrocnemius, no --soleus)",
-    )
-
-
-def _add_link_law_flag(p) -> None:
-    p.add_argument(
-        "--link-law",
-        choices=LINK_LAWS,
-        default="cable",
-        help="the link's force law: cable (default; tension-only along BC) or chapter (eqs. "
-        "1-3 as written: a force vector from the vector BC0, the joint torques as norms; not "
-        "a force's action, its work is not an elastic energy's; isometric gastrocnemius only)",
-    )
-
-
-def _add_gastrocnemius_flag(p) -> None:
-    p.add_argument(
-        "--gastrocnemius",
-        choices=("isometric", "hill"),
-        default="isometric",
-        help="the gastrocnemius after activation: isometric (default; the chapter's eq. 1, a "
-        "spring k_GA locked at activation in series with k_AT) or hill (a Hill fibre of Geyer "
-        "& Herr 2010 in series with k_AT, activated at the activation instant; departs from "
-        "the chapter, k_GA and damping unused)",
-    )
-    p.add_argument(
-        "--soleus-fibre",
-        action="store_true",
-        help="with --gastrocnemius hill: add the soleus as a second Hill fibre (Geyer & Herr "
-        "2010) on the Achilles tendon, sharing k_AT by F_max / slack length (not with --soleus)",
-    )
-    p.add_argument(
-        "--muscle-parameters",
-        choices=tuple(MUSCLE_PARAMETER_SETS),
-        default="geyer-herr-2010",
-        help="with --gastrocnemius hill: the fibres' parameters, geyer-herr-2010 (default) or "
-        "rajagopal-2016 (MRI-based forces, about 3x the gastrocnemius and 1.5x the soleus)",
-    )
-
-
-def _add_soleus_flag(p, tasks: bool = False) -> None:
-    help_ = (
-        "add a soleus at the ankle after activation (Hill torque generator, Geyer & Herr "
-        "2010; departs from the chapter's requirement 4, which leaves the ankle passive)"
-    )
-    if not tasks:
-        p.add_argument("--soleus", action="store_const", const="cog", default=None, help=help_)
-        return
-    p.add_argument(
-        "--soleus",
-        nargs="?",
-        const="cog",
-        default=None,
-        choices=("cog", "ankle"),
-        help=help_ + "; its task: cog (default: the COG over the toe, eq. 5) or ankle (the "
-        "measured ankle marker's height)",
-    )
 
 
 def add_parsers(sub) -> None:
@@ -152,12 +75,12 @@ def add_parsers(sub) -> None:
         metavar="DEG",
         help="activate when the extending knee reaches this flexion [deg]",
     )
-    _add_engagement_flag(s)
-    _add_link_law_flag(s)
-    _add_toe_pivot_flag(s)
-    _add_soleus_flag(s)
-    _add_gastrocnemius_flag(s)
-    _add_decay_flag(s)
+    add_engagement_flag(s)
+    add_link_law_flag(s)
+    add_toe_pivot_flag(s)
+    add_soleus_flag(s)
+    add_gastrocnemius_flag(s)
+    add_decay_flag(s)
     add_out_flag(s, "runs/human")
 
     y = sub.add_parser(
@@ -211,60 +134,7 @@ def add_parsers(sub) -> None:
     )
     add_out_flag(y, None, "recordings")
 
-    a = sub.add_parser(
-        "analyze",
-        help="process one subject's recordings (§2.2) and optimise",
-        description="The plate alone gives body mass, jump height (take-off impulse and flight "
-        "time), the COG trajectory and the movement phases; --ankle adds y_TA and the sweep, "
-        "--emg the activation and the subject-specific simulation, --vibration the measured "
-        "muscle-tendon stiffness.",
-    )
-    a.add_argument(
-        "--plate",
-        type=Path,
-        help="force plate CSV: time_s + force_z_N (or several force_z*_N, summed), or one "
-        "plain column of force with --rate (or give --c3d or --force-file)",
-    )
-    lab.add_trial_flags(a)
-    a.add_argument(
-        "--rate",
-        type=finite,
-        metavar="HZ",
-        help="sampling rate of a plate file without a time column [Hz]",
-    )
-    a.add_argument("--ankle", type=Path, help="ankle marker CSV (time_s, ankle_z_m)")
-    a.add_argument("--emg", type=Path, help="EMG CSV (time_s, emg_V)")
-    a.add_argument("--vibration", type=Path, help="free-vibration CSV (time_s, angle_rad)")
-    a.add_argument(
-        "--vibration-inertia",
-        type=finite,
-        default=0.6,
-        metavar="KG_M2",
-        help="moment of inertia of the free-vibration load about the ankle [kg m^2]",
-    )
-    add_subject_flags(a, mass=False)
-    a.add_argument(
-        "--emg-lowpass",
-        type=finite,
-        default=15.0,
-        metavar="HZ",
-        help="low-pass corner of the EMG envelope [Hz] (default 15)",
-    )
-    a.add_argument(
-        "--k-ga",
-        type=finite,
-        default=_LINK.k_ga_N_per_m,
-        metavar="N_PER_M",
-        help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
-    )
-    add_executor_flags(a)
-    _add_engagement_flag(a)
-    _add_link_law_flag(a)
-    _add_toe_pivot_flag(a)
-    _add_soleus_flag(a, tasks=True)
-    _add_gastrocnemius_flag(a)
-    _add_decay_flag(a)
-    add_out_flag(a, None, "analysis")
+    lab.add_analyze_parser(sub)
 
     w = sub.add_parser("sweep", help="activation x tendon-stiffness study (Fig. 4)")
     add_subject_flags(w, fill=False)
@@ -322,8 +192,8 @@ def add_parsers(sub) -> None:
     )
     add_human_link_flags(w, k_at=False)
     add_executor_flags(w)
-    _add_engagement_flag(w)
-    _add_link_law_flag(w)
+    add_engagement_flag(w)
+    add_link_law_flag(w)
     w.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -333,7 +203,7 @@ def add_parsers(sub) -> None:
     add_out_flag(w, None, "sweep (resumable)")
 
 
-COMMANDS = ("human-model", "simulate-human", "synth-session", "analyze", "sweep")
+COMMANDS = ("human-model", "simulate-human", "synth-session", "sweep")
 
 
 def prepare(a: argparse.Namespace) -> None:
@@ -371,29 +241,8 @@ def prepare(a: argparse.Namespace) -> None:
             raise ParameterError("--emg-rise", a.emg_rise, "must be 0-0.2 s")
         if a.activation_time is not None and a.activation_time < 0:
             raise ParameterError("--activation-time", a.activation_time, "must be >= 0 s")
-    lab.prepare(a)
-    if a.command == "analyze" and a.rate is not None and not a.rate > 0:
-        raise ParameterError("--rate", a.rate, "must be a sampling rate > 0 Hz")
-    if a.command in ("analyze", "simulate-human"):
-        if a.muscle_parameters != "geyer-herr-2010" and a.gastrocnemius != "hill":
-            raise ParameterError(
-                "--muscle-parameters", a.muscle_parameters, "needs --gastrocnemius hill"
-            )
-        tau_d = a.ankle_moment_decay
-        if tau_d is not None:
-            if not (math.isfinite(tau_d) and tau_d > 0):
-                raise ParameterError("--ankle-moment-decay", tau_d, "must be a time > 0 s")
-            if a.link_engagement != "slack":
-                raise ParameterError("--ankle-moment-decay", tau_d, "needs --link-engagement slack")
-            for flag, on in (
-                ("--gastrocnemius hill", a.gastrocnemius == "hill"),
-                ("--soleus", a.soleus is not None),
-                ("--no-link", getattr(a, "no_link", False)),
-            ):
-                if on:
-                    raise ParameterError(
-                        "--ankle-moment-decay", tau_d, f"cannot be combined with {flag}"
-                    )
+    if a.command == "simulate-human":
+        check_muscle_flags(a)
     if a.command == "simulate-human":
         if a.no_link and a.activation_knee_deg is not None:
             raise ParameterError("--no-link", True, "cannot be combined with --activation-knee-deg")
@@ -507,8 +356,6 @@ def run(a: argparse.Namespace) -> int:
             f"{truth['activation_time_s']:.3f} s)"
         )
         return 0
-    if a.command == "analyze":
-        return lab.run_analyze(a)
     if a.command == "sweep":
         from jumpctl.study.sweep import SweepSpec, cohort, study
 

@@ -1,4 +1,4 @@
-"""Lab recordings on the command line: ``analyze``'s inputs, ``c3d-info``, ``analyze-batch``.
+"""Lab recordings on the command line: ``analyze``, ``c3d-info``, ``analyze-batch``.
 
 ``analyze`` reads one trial from ``--plate`` (the project's CSV), ``--c3d`` (a C3D file) or
 ``--force-file`` (OpenSim storage or a force-platform text export); a trial with several jumps
@@ -12,14 +12,38 @@ import json
 import sys
 from pathlib import Path
 
-from jumpctl.cli.common import add_executor_flags, add_out_flag, executor_from_flag, finite
+from jumpctl.cli.common import (
+    add_executor_flags,
+    add_out_flag,
+    add_subject_flags,
+    executor_from_flag,
+    finite,
+)
+from jumpctl.cli.human_flags import (
+    add_decay_flag,
+    add_engagement_flag,
+    add_gastrocnemius_flag,
+    add_link_law_flag,
+    add_soleus_flag,
+    add_toe_pivot_flag,
+    check_muscle_flags,
+)
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable
+from jumpctl.model.human import HumanLink
 
-__all__ = ["COMMANDS", "add_parsers", "add_trial_flags", "prepare", "run", "run_analyze"]
+__all__ = [
+    "COMMANDS",
+    "add_analyze_parser",
+    "add_parsers",
+    "add_trial_flags",
+    "prepare",
+    "run",
+    "run_analyze",
+]
 
-COMMANDS = ("c3d-info", "analyze-batch")
+COMMANDS = ("analyze", "c3d-info", "analyze-batch")
 
 
 def add_trial_flags(p: argparse.ArgumentParser) -> None:
@@ -53,6 +77,64 @@ def add_trial_flags(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the timing x stiffness sweep (no optimum; faster)",
     )
+
+
+def add_analyze_parser(sub) -> None:
+    """Register ``analyze`` (called by :func:`jumpctl.cli.human.add_parsers`, in its place)."""
+    a = sub.add_parser(
+        "analyze",
+        help="process one subject's recordings (§2.2) and optimise",
+        description="The plate alone gives body mass, jump height (take-off impulse and flight "
+        "time), the COG trajectory and the movement phases; --ankle adds y_TA and the sweep, "
+        "--emg the activation and the subject-specific simulation, --vibration the measured "
+        "muscle-tendon stiffness.",
+    )
+    a.add_argument(
+        "--plate",
+        type=Path,
+        help="force plate CSV: time_s + force_z_N (or several force_z*_N, summed), or one "
+        "plain column of force with --rate (or give --c3d or --force-file)",
+    )
+    add_trial_flags(a)
+    a.add_argument(
+        "--rate",
+        type=finite,
+        metavar="HZ",
+        help="sampling rate of a plate file without a time column [Hz]",
+    )
+    a.add_argument("--ankle", type=Path, help="ankle marker CSV (time_s, ankle_z_m)")
+    a.add_argument("--emg", type=Path, help="EMG CSV (time_s, emg_V)")
+    a.add_argument("--vibration", type=Path, help="free-vibration CSV (time_s, angle_rad)")
+    a.add_argument(
+        "--vibration-inertia",
+        type=finite,
+        default=0.6,
+        metavar="KG_M2",
+        help="moment of inertia of the free-vibration load about the ankle [kg m^2]",
+    )
+    add_subject_flags(a, mass=False)
+    a.add_argument(
+        "--emg-lowpass",
+        type=finite,
+        default=15.0,
+        metavar="HZ",
+        help="low-pass corner of the EMG envelope [Hz] (default 15)",
+    )
+    a.add_argument(
+        "--k-ga",
+        type=finite,
+        default=HumanLink().k_ga_N_per_m,
+        metavar="N_PER_M",
+        help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
+    )
+    add_executor_flags(a)
+    add_engagement_flag(a)
+    add_link_law_flag(a)
+    add_toe_pivot_flag(a)
+    add_soleus_flag(a, tasks=True)
+    add_gastrocnemius_flag(a)
+    add_decay_flag(a)
+    add_out_flag(a, None, "analysis")
 
 
 def add_parsers(sub) -> None:
@@ -93,6 +175,7 @@ def prepare(a: argparse.Namespace) -> None:
     """
     if a.command != "analyze":
         return
+    check_muscle_flags(a)
     given = [f for f, v in (("--plate", a.plate), ("--c3d", a.c3d), ("--force-file", a.force_file))
              if v is not None]  # fmt: skip
     if len(given) != 1:
@@ -115,6 +198,8 @@ def prepare(a: argparse.Namespace) -> None:
                 raise ParameterError(flag, str(v), f"cannot be combined with {given[0]}")
     if a.force_column and a.force_file is None:
         raise ParameterError("--force-column", a.force_column[0], "applies to --force-file only")
+    if a.rate is not None and not a.rate > 0:
+        raise ParameterError("--rate", a.rate, "must be a sampling rate > 0 Hz")
 
 
 def _read(a: argparse.Namespace):
@@ -208,7 +293,9 @@ def _line(s: dict, n: int) -> str:
 
 
 def run(a: argparse.Namespace) -> int:
-    """Run ``c3d-info`` or ``analyze-batch``."""
+    """Run ``analyze``, ``c3d-info`` or ``analyze-batch``."""
+    if a.command == "analyze":
+        return run_analyze(a)
     if a.command == "c3d-info":
         from jumpctl.study.c3d import c3d_info, format_info
 
