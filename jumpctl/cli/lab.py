@@ -77,6 +77,12 @@ def add_trial_flags(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the timing x stiffness sweep (no optimum; faster)",
     )
+    p.add_argument(
+        "--no-handover-variants",
+        action="store_true",
+        help="skip the simulation of each hand-over variant of the ankle moment (handover, "
+        "slack, slack with a decay of 0.01-0.06 s) and their match to the recording",
+    )
 
 
 def add_analyze_parser(sub) -> None:
@@ -160,6 +166,9 @@ def add_parsers(sub) -> None:
     b.add_argument("--knee-marker", metavar="LABEL", help="as for analyze, in every C3D file")
     b.add_argument("--with-sweep", action="store_true", help="run each trial's sweep too")
     b.add_argument(
+        "--no-handover-variants", action="store_true", help="as for analyze, in every trial"
+    )
+    b.add_argument(
         "--link-engagement", choices=("handover", "slack"), default="handover", help="as analyze"
     )
     add_executor_flags(b)
@@ -235,6 +244,7 @@ def run_analyze(a: argparse.Namespace) -> int:
         muscle_parameters=a.muscle_parameters,
         ankle_moment_decay_s=a.ankle_moment_decay,
         sweep=not a.no_sweep,
+        handover_variants=not a.no_handover_variants,
     )
     trial = _read(a)
     jumps = events_stage(trial)
@@ -288,6 +298,7 @@ def _line(s: dict, n: int) -> str:
             f"simulated {num('simulated_jump_height_m', '.3f')} m",
             f"optimum {num('optimal_jump_height_m', '.3f')} m at k_AT "
             f"{num('optimal_stiffness_N_per_m', '.3g')} N/m",
+            f"best hand-over {(s.get('handover_variants') or {}).get('best_variant') or 'n/a'}",
         )
     )
 
@@ -331,7 +342,11 @@ def _batch(a: argparse.Namespace) -> int:
         sex=a.sex,
         labels=C3dLabels(a.emg_channel, a.ankle_marker, a.heel_marker, a.toe_marker, a.knee_marker),
         rate_Hz=a.rate,
-        options=AnalysisOptions(sweep=a.with_sweep, link_engagement=a.link_engagement),
+        options=AnalysisOptions(
+            sweep=a.with_sweep,
+            link_engagement=a.link_engagement,
+            handover_variants=not a.no_handover_variants,
+        ),
     )
     jobs = jobs_for(files, a.dir, out, base)
     with executor_from_flag(a.executor) as ex:

@@ -26,6 +26,7 @@ import numpy as np
 from jumpctl.exceptions import DataError, JumpctlError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.parallel import process_pool
+from jumpctl.study.handover import HANDOVER_VARIANTS
 
 __all__ = [
     "TrialJob",
@@ -67,7 +68,21 @@ COLUMNS = (
     "optimal_knee_angle_deg",
     "activation_before_optimum_deg",
     "optimal_jump_height_m",
+    "soleus_contribution_m",
+    "soleus_corrected_optimal_jump_height_m",
+    "soleus_corrected_minus_measured_m",
+    "best_handover_variant",
+    *(f"simulated_{v.name}_m" for v in HANDOVER_VARIANTS),
+    "comparisons_not_available",
+    "missing_inputs",
 )
+
+#: Columns that are a measurement of the chapter's comparison: "n/a" in cohort.md when missing
+#: (the reason is in ``comparisons_not_available``).
+_COMPARISON_COLUMNS = frozenset(COLUMNS[COLUMNS.index("simulated_jump_height_m") :]) - {
+    "comparisons_not_available",
+    "missing_inputs",
+}
 
 
 @dataclass(frozen=True)
@@ -145,7 +160,8 @@ def read_trial(job: TrialJob):
 
     p = job.path
     if p.suffix.lower() == ".c3d":
-        return read_c3d_trial(p, job.labels or C3dLabels())
+        # the labels are batch-wide: a file lacking one is analysed with what it has
+        return read_c3d_trial(p, job.labels or C3dLabels(), missing_ok=True)
     if p.name == "plate.csv":
         ankle, emg = p.with_name("ankle.csv"), p.with_name("emg.csv")
         return read_csv_trial(p, ankle if ankle.is_file() else None, emg if emg.is_file() else None)
@@ -249,6 +265,10 @@ def cohort_rows(results: Sequence[dict]) -> list[dict]:
             continue
         q = s.get("plate_quality", {})
         sim = s.get("simulated_jump_height_m")
+        hv = s.get("handover_variants") or {}
+        corr = s.get("soleus_correction") or {}
+        chap = s.get("chapter_comparisons") or {}
+        why = {k: v["not_available"] for k, v in chap.items() if v["not_available"]}
         rows.append(
             {
                 "trial": s["trial"],
@@ -277,6 +297,22 @@ def cohort_rows(results: Sequence[dict]) -> list[dict]:
                 "optimal_knee_angle_deg": s.get("own_stiffness_optimal_knee_angle_deg"),
                 "activation_before_optimum_deg": s.get("activation_knee_angle_before_optimum_deg"),
                 "optimal_jump_height_m": s.get("optimal_jump_height_m"),
+                "soleus_contribution_m": corr.get("soleus_contribution_m"),
+                "soleus_corrected_optimal_jump_height_m": corr.get(
+                    "soleus_corrected_optimal_jump_height_m"
+                ),
+                "soleus_corrected_minus_measured_m": (
+                    chap.get("soleus_corrected_minus_measured_m", {}).get("value")
+                ),
+                "best_handover_variant": hv.get("best_variant"),
+                **{
+                    f"simulated_{v.name}_m": (hv.get("variants") or {})
+                    .get(v.name, {})
+                    .get("simulated_jump_height_m")
+                    for v in HANDOVER_VARIANTS
+                },
+                "comparisons_not_available": "; ".join(f"{k}: {v}" for k, v in why.items()) or None,
+                "missing_inputs": "; ".join(s.get("missing_inputs", ())) or None,
             }
         )
     return rows
@@ -292,6 +328,13 @@ def _cell(v) -> str:
     return str(v)
 
 
+def _md_cell(r: dict, c: str) -> str:
+    v = r.get(c)
+    if v is None and r["status"] == "ok" and c in _COMPARISON_COLUMNS:
+        return "n/a"
+    return _cell(v)
+
+
 def write_table(out_dir: Path, rows: Sequence[dict]) -> dict:
     """Write ``cohort.csv`` and ``cohort.md``; returns the cohort means (ok rows)."""
     buf = io.StringIO()
@@ -300,9 +343,13 @@ def write_table(out_dir: Path, rows: Sequence[dict]) -> dict:
     for r in rows:
         w.writerow([_cell(r.get(c)) for c in COLUMNS])
     atomic_write_text(out_dir / "cohort.csv", buf.getvalue())
-    shown = [c for c in COLUMNS if c != "reason"]
+    shown = [c for c in COLUMNS if c not in ("reason", "comparisons_not_available")]
     md = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
-    md += ["| " + " | ".join(_cell(r.get(c)) for c in shown) + " |" for r in rows]
+    md += ["| " + " | ".join(_md_cell(r, c) for c in shown) + " |" for r in rows]
+    why = [r for r in rows if r["status"] == "ok" and r.get("comparisons_not_available")]
+    if why:
+        md += ["", "n/a: the chapter's comparisons that could not be made, and why:", ""]
+        md += [f"- {r['trial']} jump {r['jump']}: {r['comparisons_not_available']}" for r in why]
     failed = [r for r in rows if r["status"] != "ok"]
     if failed:
         md += ["", "Trials that could not be analysed:", ""]
@@ -324,6 +371,7 @@ def _stats(rows: Sequence[dict]) -> dict:
         "height_difference_m",
         "measured_over_simulated_pct",
         "activation_before_optimum_deg",
+        "soleus_corrected_minus_measured_m",
     ):
         x = np.array([r[c] for r in rows if r["status"] == "ok" and r.get(c) is not None], float)
         if x.size:

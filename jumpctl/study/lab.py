@@ -38,6 +38,7 @@ from jumpctl.io.results import to_jsonable, write_result
 from jumpctl.model.human import SOLEUS, HumanLink
 from jumpctl.model.link import Activation
 from jumpctl.model.muscle import MUSCLE_PARAMETER_SETS
+from jumpctl.study.chapter import chapter_comparisons, chapter_stage
 from jumpctl.study.csvdata import write_columns
 from jumpctl.study.model_session import VIBRATION_INERTIA_KG_M2, render_session
 from jumpctl.study.plate import PlateAnalysis
@@ -98,6 +99,9 @@ class SimulationStage:
         sweep: The sweep's subject record (None without the sweep).
         columns: Measured signals for ``measured.csv``.
         ankle: Ankle height, velocity, acceleration on the plate's clock.
+        base: The simulations' configuration without activation (the sweep's).
+        ankle_ref: The measured ankle rise from the model's start (the soleus's ``ankle``
+            task).
     """
 
     leg: Any
@@ -107,6 +111,8 @@ class SimulationStage:
     sweep: dict | None = None
     columns: dict = field(default_factory=dict)
     ankle: tuple | None = None
+    base: Any = None
+    ankle_ref: Any = None
 
 
 def simulation_stage(
@@ -164,13 +170,11 @@ def simulation_stage(
         link_engagement=opts.link_engagement,
         link_law=opts.link_law,
     )
-    y_a_ref = None
-    if opts.soleus == "ankle":
-        # the soleus's task: the subject's own ankle rise (the marker), from the model's start
-        ya0 = _model_ankle_height(leg, q0)
-        y_a_ref = SampledTrajectory(
-            ts, ya0 + ya[i0:] - ya[i0], va[i0:], aa[i0:], key=f"ankle-{key}"
-        )
+    # the soleus's ankle task: the subject's own ankle rise (the marker), from the model's start
+    ankle_ref = SampledTrajectory(
+        ts, _model_ankle_height(leg, q0) + ya[i0:] - ya[i0], va[i0:], aa[i0:], key=f"ankle-{key}"
+    )
+    y_a_ref = ankle_ref if opts.soleus == "ankle" else None
     run = None
     if em is not None:
         gastro, sol = MUSCLE_PARAMETER_SETS[opts.muscle_parameters]
@@ -213,9 +217,8 @@ def simulation_stage(
             references=[ref],
         )
         sub = sw["subjects"][0]
-    return SimulationStage(
-        leg, ref, float(t[i0]), run, sub, {"ankle_z_m": ya, "y_ta_m": y_ta}, (ya, va, aa)
-    )
+    cols = {"ankle_z_m": ya, "y_ta_m": y_ta}
+    return SimulationStage(leg, ref, float(t[i0]), run, sub, cols, (ya, va, aa), base, ankle_ref)
 
 
 def _plate_summary(pa: PlateAnalysis) -> dict:
@@ -338,6 +341,12 @@ def comparison_stage(
     return summary
 
 
+def _needs_lab_signal(reason: str) -> bool:
+    return reason.startswith("needs") and any(
+        w in reason for w in ("--ankle", "--emg", "ankle marker", "EMG", "markers")
+    )
+
+
 def analyze_trial(
     trial: Trial,
     out_dir: str | Path,
@@ -370,6 +379,17 @@ def analyze_trial(
         cols.update(sim.columns)
         atomic_write_text(out / "human.urdf", sim.leg.urdf_text)  # type: ignore[attr-defined]
     summary = comparison_stage(pa, em, model, sim, trial.ankle_z is not None)
+    blocks, na = chapter_stage(trial, pa, em, sim, opts)
+    summary.update(blocks)
+    summary["not_available"].update(na)
+    if trial.missing:  # a batch-wide label this file lacks: analysed with what it has
+        summary["missing_inputs"] = list(trial.missing)
+        why = "; ".join(trial.missing)
+        summary["not_available"] = {
+            k: f"{v} (not in the file: {why})" if _needs_lab_signal(v) else v
+            for k, v in summary["not_available"].items()
+        }
+    summary["chapter_comparisons"] = chapter_comparisons(summary, summary["not_available"])
     if em is not None:
         cols["emg_envelope"] = np.interp(pa.t, em.t, em.envelope)
     out.mkdir(parents=True, exist_ok=True)

@@ -51,6 +51,8 @@ class AnalysisOptions:
         muscle_parameters: :data:`jumpctl.model.muscle.MUSCLE_PARAMETER_SETS`.
         ankle_moment_decay_s: With ``"slack"``: the ankle moment's decay time constant [s].
         sweep: Run the timing × stiffness sweep (the optimum of the chapter's comparisons).
+        handover_variants: Simulate every hand-over variant of the ankle moment and match each
+            to the recording (:mod:`jumpctl.study.handover`).
     """
 
     k_ga_N_per_m: float = HumanLink().k_ga_N_per_m
@@ -67,6 +69,7 @@ class AnalysisOptions:
     muscle_parameters: str = "geyer-herr-2010"
     ankle_moment_decay_s: float | None = None
     sweep: bool = True
+    handover_variants: bool = True
 
     def __post_init__(self) -> None:
         if self.soleus not in (None, "cog", "ankle"):

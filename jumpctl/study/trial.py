@@ -68,6 +68,8 @@ class Trial:
         emg: Raw EMG [V], or None.
         ankle_angle: Ankle angle from markers [rad] (module docstring), or None.
         plate_cop_m: Each plate's centre of pressure (n, 3) [m], when the file has it.
+        missing: The labels asked for that the file lacks (``read_c3d_trial(...,
+            missing_ok=True)``), each in words; what needs them is not analysed.
     """
 
     source: Path
@@ -77,6 +79,7 @@ class Trial:
     emg: Signal | None = None
     ankle_angle: Signal | None = None
     plate_cop_m: tuple[np.ndarray, ...] | None = None
+    missing: tuple[str, ...] = ()
 
     @property
     def force_N(self) -> np.ndarray:
@@ -202,12 +205,22 @@ def ankle_angle_from_markers(
     return rel - np.pi / 2
 
 
-def read_c3d_trial(path: str | Path, labels: C3dLabels = C3dLabels()) -> Trial:
+def read_c3d_trial(
+    path: str | Path, labels: C3dLabels = C3dLabels(), missing_ok: bool = False
+) -> Trial:
     """Plates, the named EMG channel, the ankle marker's height and the ankle angle.
 
+    Args:
+        path: The C3D file.
+        labels: The channel and markers to read.
+        missing_ok: A label the file lacks leaves out what needs it (listed in
+            :attr:`Trial.missing`) instead of refusing the file (``analyze-batch``, whose
+            labels are batch-wide).
+
     Raises:
-        DataError: no force plate, an unknown label (with the closest ones), an EMG channel
-            whose unit is not a voltage, or an incomplete set of angle markers.
+        DataError: no force plate, an unknown label (with the closest ones; not with
+            ``missing_ok``), an EMG channel whose unit is not a voltage, or an incomplete set
+            of angle markers.
     """
     from jumpctl.study.c3d import read_c3d
 
@@ -215,6 +228,9 @@ def read_c3d_trial(path: str | Path, labels: C3dLabels = C3dLabels()) -> Trial:
     path = Path(path)
     if not f.plate_force_N:
         raise DataError(path, "FORCE_PLATFORM", "the file describes no force plate")
+    missing: list[str] = []
+    if missing_ok:
+        labels, missing = _present(f, labels)
     emg = ankle = angle = None
     if labels.emg is not None:
         x = f.analog(labels.emg)
@@ -229,6 +245,8 @@ def read_c3d_trial(path: str | Path, labels: C3dLabels = C3dLabels()) -> Trial:
         z = f.vertical_sign * m[:, f.vertical_axis]
         ankle = Signal(path, f"marker {labels.ankle!r}", f.t_marker, z)
     given = {"--heel-marker": labels.heel, "--toe-marker": labels.toe, "--knee-marker": labels.knee}
+    if missing and (ankle is None or any(v is None for v in given.values())):
+        given = {}  # the file lacks an angle marker: no angle (what is missing is listed)
     if any(v is not None for v in given.values()):
         missing = [k for k, v in given.items() if v is None]
         if labels.ankle is None:
@@ -245,4 +263,25 @@ def read_c3d_trial(path: str | Path, labels: C3dLabels = C3dLabels()) -> Trial:
             f.vertical_axis,
         )
         angle = Signal(path, "ankle angle from markers", f.t_marker, ang)
-    return Trial(path, f.t_analog, f.plate_vertical_N, ankle, emg, angle, f.plate_cop_m)
+    return Trial(
+        path, f.t_analog, f.plate_vertical_N, ankle, emg, angle, f.plate_cop_m, tuple(missing)
+    )
+
+
+def _present(f, labels: C3dLabels) -> tuple[C3dLabels, list[str]]:
+    """``labels`` without those the file lacks, and those, in words."""
+    missing = []
+    keep = {}
+    for name, flag, table, what in (
+        ("emg", "--emg-channel", f.analogs, "analog channel"),
+        ("ankle", "--ankle-marker", f.markers_m, "marker"),
+        ("heel", "--heel-marker", f.markers_m, "marker"),
+        ("toe", "--toe-marker", f.markers_m, "marker"),
+        ("knee", "--knee-marker", f.markers_m, "marker"),
+    ):
+        label = getattr(labels, name)
+        if label is not None and label not in table:
+            missing.append(f"{flag} {label!r}: no {what} of that label")
+            label = None
+        keep[name] = label
+    return C3dLabels(**keep), missing
