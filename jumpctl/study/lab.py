@@ -281,7 +281,7 @@ def comparison_stage(
             na["simulation"] = "needs --emg"
             skipped.append("subject-specific simulation (needs --emg)")
         sub = sim.sweep
-        t0 = sim.start_time_s
+        t0 = summary["simulation_start_time_s"] = sim.start_time_s
         own_knee = None
         if sub is not None:
             own_knee = sub.get("own_best_knee_angle_deg")
