@@ -1,4 +1,4 @@
-"""Lab recordings on the command line: ``analyze``'s inputs, ``c3d-info``, ``analyze-batch``.
+"""Lab recordings on the command line: ``analyze``, ``c3d-info``, ``analyze-batch``.
 
 ``analyze`` reads one trial from ``--plate`` (the project's CSV), ``--c3d`` (a C3D file) or
 ``--force-file`` (OpenSim storage or a force-platform text export); a trial with several jumps
@@ -12,14 +12,38 @@ import json
 import sys
 from pathlib import Path
 
-from jumpctl.cli.common import add_executor_flags, add_out_flag, executor_from_flag, finite
+from jumpctl.cli.common import (
+    add_executor_flags,
+    add_out_flag,
+    add_subject_flags,
+    executor_from_flag,
+    finite,
+)
+from jumpctl.cli.human_flags import (
+    add_decay_flag,
+    add_engagement_flag,
+    add_gastrocnemius_flag,
+    add_link_law_flag,
+    add_soleus_flag,
+    add_toe_pivot_flag,
+    check_muscle_flags,
+)
 from jumpctl.exceptions import ParameterError
 from jumpctl.io.atomic import atomic_write_text
 from jumpctl.io.results import to_jsonable
+from jumpctl.model.human import HumanLink
 
-__all__ = ["COMMANDS", "add_parsers", "add_trial_flags", "prepare", "run", "run_analyze"]
+__all__ = [
+    "COMMANDS",
+    "add_analyze_parser",
+    "add_parsers",
+    "add_trial_flags",
+    "prepare",
+    "run",
+    "run_analyze",
+]
 
-COMMANDS = ("c3d-info", "analyze-batch")
+COMMANDS = ("analyze", "c3d-info", "analyze-batch")
 
 
 def add_trial_flags(p: argparse.ArgumentParser) -> None:
@@ -53,6 +77,70 @@ def add_trial_flags(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the timing x stiffness sweep (no optimum; faster)",
     )
+    p.add_argument(
+        "--no-handover-variants",
+        action="store_true",
+        help="skip the simulation of each hand-over variant of the ankle moment (handover, "
+        "slack, slack with a decay of 0.01-0.06 s) and their match to the recording",
+    )
+
+
+def add_analyze_parser(sub) -> None:
+    """Register ``analyze`` (called by :func:`jumpctl.cli.human.add_parsers`, in its place)."""
+    a = sub.add_parser(
+        "analyze",
+        help="process one subject's recordings (§2.2) and optimise",
+        description="The plate alone gives body mass, jump height (take-off impulse and flight "
+        "time), the COG trajectory and the movement phases; --ankle adds y_TA and the sweep, "
+        "--emg the activation and the subject-specific simulation, --vibration the measured "
+        "muscle-tendon stiffness.",
+    )
+    a.add_argument(
+        "--plate",
+        type=Path,
+        help="force plate CSV: time_s + force_z_N (or several force_z*_N, summed), or one "
+        "plain column of force with --rate (or give --c3d or --force-file)",
+    )
+    add_trial_flags(a)
+    a.add_argument(
+        "--rate",
+        type=finite,
+        metavar="HZ",
+        help="sampling rate of a plate file without a time column [Hz]",
+    )
+    a.add_argument("--ankle", type=Path, help="ankle marker CSV (time_s, ankle_z_m)")
+    a.add_argument("--emg", type=Path, help="EMG CSV (time_s, emg_V)")
+    a.add_argument("--vibration", type=Path, help="free-vibration CSV (time_s, angle_rad)")
+    a.add_argument(
+        "--vibration-inertia",
+        type=finite,
+        default=0.6,
+        metavar="KG_M2",
+        help="moment of inertia of the free-vibration load about the ankle [kg m^2]",
+    )
+    add_subject_flags(a, mass=False)
+    a.add_argument(
+        "--emg-lowpass",
+        type=finite,
+        default=15.0,
+        metavar="HZ",
+        help="low-pass corner of the EMG envelope [Hz] (default 15)",
+    )
+    a.add_argument(
+        "--k-ga",
+        type=finite,
+        default=HumanLink().k_ga_N_per_m,
+        metavar="N_PER_M",
+        help="gastrocnemius stiffness, both legs [N/m], to split the measured complex",
+    )
+    add_executor_flags(a)
+    add_engagement_flag(a)
+    add_link_law_flag(a)
+    add_toe_pivot_flag(a)
+    add_soleus_flag(a, tasks=True)
+    add_gastrocnemius_flag(a)
+    add_decay_flag(a)
+    add_out_flag(a, None, "analysis")
 
 
 def add_parsers(sub) -> None:
@@ -78,6 +166,9 @@ def add_parsers(sub) -> None:
     b.add_argument("--knee-marker", metavar="LABEL", help="as for analyze, in every C3D file")
     b.add_argument("--with-sweep", action="store_true", help="run each trial's sweep too")
     b.add_argument(
+        "--no-handover-variants", action="store_true", help="as for analyze, in every trial"
+    )
+    b.add_argument(
         "--link-engagement", choices=("handover", "slack"), default="handover", help="as analyze"
     )
     add_executor_flags(b)
@@ -93,6 +184,7 @@ def prepare(a: argparse.Namespace) -> None:
     """
     if a.command != "analyze":
         return
+    check_muscle_flags(a)
     given = [f for f, v in (("--plate", a.plate), ("--c3d", a.c3d), ("--force-file", a.force_file))
              if v is not None]  # fmt: skip
     if len(given) != 1:
@@ -115,6 +207,8 @@ def prepare(a: argparse.Namespace) -> None:
                 raise ParameterError(flag, str(v), f"cannot be combined with {given[0]}")
     if a.force_column and a.force_file is None:
         raise ParameterError("--force-column", a.force_column[0], "applies to --force-file only")
+    if a.rate is not None and not a.rate > 0:
+        raise ParameterError("--rate", a.rate, "must be a sampling rate > 0 Hz")
 
 
 def _read(a: argparse.Namespace):
@@ -150,6 +244,7 @@ def run_analyze(a: argparse.Namespace) -> int:
         muscle_parameters=a.muscle_parameters,
         ankle_moment_decay_s=a.ankle_moment_decay,
         sweep=not a.no_sweep,
+        handover_variants=not a.no_handover_variants,
     )
     trial = _read(a)
     jumps = events_stage(trial)
@@ -203,12 +298,15 @@ def _line(s: dict, n: int) -> str:
             f"simulated {num('simulated_jump_height_m', '.3f')} m",
             f"optimum {num('optimal_jump_height_m', '.3f')} m at k_AT "
             f"{num('optimal_stiffness_N_per_m', '.3g')} N/m",
+            f"best hand-over {(s.get('handover_variants') or {}).get('best_variant') or 'n/a'}",
         )
     )
 
 
 def run(a: argparse.Namespace) -> int:
-    """Run ``c3d-info`` or ``analyze-batch``."""
+    """Run ``analyze``, ``c3d-info`` or ``analyze-batch``."""
+    if a.command == "analyze":
+        return run_analyze(a)
     if a.command == "c3d-info":
         from jumpctl.study.c3d import c3d_info, format_info
 
@@ -244,7 +342,11 @@ def _batch(a: argparse.Namespace) -> int:
         sex=a.sex,
         labels=C3dLabels(a.emg_channel, a.ankle_marker, a.heel_marker, a.toe_marker, a.knee_marker),
         rate_Hz=a.rate,
-        options=AnalysisOptions(sweep=a.with_sweep, link_engagement=a.link_engagement),
+        options=AnalysisOptions(
+            sweep=a.with_sweep,
+            link_engagement=a.link_engagement,
+            handover_variants=not a.no_handover_variants,
+        ),
     )
     jobs = jobs_for(files, a.dir, out, base)
     with executor_from_flag(a.executor) as ex:
