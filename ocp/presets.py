@@ -29,8 +29,12 @@ __all__ = [
 
 #: CLI model name → the ``model`` label of ``summary.json``.
 MODEL_KINDS = {"robot": "biarticular_leg", "human": "human"}
-#: Initial stiffnesses of the multistart per model kind [N/m].
-STIFFNESS_GUESSES_N_PER_M = {"biarticular_leg": (2000.0, 20000.0), "human": (3e5, 1e6)}
+#: Initial stiffnesses of the multistart per model kind [N/m]. The robot's second, stiffer
+#: seed is the chapter's own link jump (10 000 N/m at its activation instant, a start of its
+#: own: :mod:`jumpctl.ocp.guesses`); with (2000, 20000) as well the default and the 3 N·m
+#: ankle reached the same optima (0.5451 m without the link chosen; 0.3695 m, toe) from 11
+#: and 10 starts instead of 7 and 6. The controller cannot jump the human, so it keeps two.
+STIFFNESS_GUESSES_N_PER_M = {"biarticular_leg": (2000.0,), "human": (3e5, 1e6)}
 
 
 @dataclass(frozen=True)

@@ -224,6 +224,63 @@ def _main_job(a) -> int:
     return 0
 
 
+#: IPOPT settings compared by ``--linear-solvers`` (name, extra IPOPT options over the
+#: project's). The project's default is ``LINEAR_SOLVER_OPTIONS`` (MUMPS, AMD, no scaling).
+LINEAR_SOLVER_CASES = (
+    ("MUMPS, IPOPT's defaults (ordering auto, scaling on)",
+     {"mumps_pivot_order": 7, "mumps_scaling": 77, "mumps_permuting_scaling": 7}),
+    ("MUMPS, AMD ordering, scaling on", {"mumps_scaling": 77, "mumps_permuting_scaling": 7}),
+    ("MUMPS, ordering auto, no scaling", {"mumps_pivot_order": 7}),
+    ("MUMPS, AMD, no scaling (jumpctl's default)", {}),
+    ("MUMPS, AMF, no scaling", {"mumps_pivot_order": 2}),
+    ("MUMPS, METIS, no scaling", {"mumps_pivot_order": 5}),
+    ("SPRAL, its defaults", {"linear_solver": "spral"}),
+    ("SPRAL, no scaling", {"linear_solver": "spral", "spral_scaling": "none"}),
+    ("MUMPS (default) with a limited-memory Hessian",
+     {"hessian_approximation": "limited-memory"}),
+)  # fmt: skip
+
+
+def _linear_solvers(a) -> int:
+    """One start of the multistart under each IPOPT setting of :data:`LINEAR_SOLVER_CASES`."""
+    from jumpctl.ocp.guesses import guess_sources, start_times
+    from jumpctl.ocp.phases import LINEAR_SOLVER_OPTIONS
+
+    setup = jump_setup("robot")
+    k = a.stiffness if a.layout != "no_link" else None
+    base = replace(setup.settings, layout=a.layout, stiffness_N_per_m=k)
+    src = guess_sources(base, setup.leg, (a.layout,))["controller"]
+    times = start_times(base, src, "controller", 1.0)
+    arr = src.arrays
+    print(
+        f"one start: layout {a.layout}, k {k} N/m, time scale 1.0, the controller's guess; "
+        f"median of {a.repeat}; jumpctl's default {LINEAR_SOLVER_OPTIONS}"
+    )
+    print("| setting | iterations | solve [s] | outside the callbacks [s] | jump [m] |")
+    print("|---|---|---|---|---|")
+    for name, extra in LINEAR_SOLVER_CASES:
+        opts = dict(LINEAR_SOLVER_OPTIONS, **extra)
+        settings = replace(base, ipopt_options=tuple(opts.items()))
+        walls, pds, sol = [], [], None
+        for _ in range(a.repeat):
+            ocp = JumpOcp(setup.leg, settings)
+            x0 = ocp.guess_from_trajectory(
+                arr["t"], arr["q"], arr["v"], arr["tau"], times, flight_start_s=src.takeoff_s
+            )
+            sol = ocp.solve(x0)
+            walls.append(sol.solve_time_s)
+            st = ocp.solver.stats()
+            calls = sum(st.get(f"t_wall_{p}", 0.0) for p in _PARTS)
+            pds.append(sol.solve_time_s - calls)
+        h = sol.apex_m - setup.leg.standing_com_height_m
+        print(
+            f"| {name} | {sol.iterations} | {statistics.median(walls):.2f} | "
+            f"{statistics.median(pds):.2f} | {h:.4f} |",
+            flush=True,
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--main-job", action="store_true", help="time the whole jumpctl solve")
@@ -231,6 +288,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cold", action="store_true", help="--main-job: empty cache every run")
     ap.add_argument("--solve-args", default="", help="--main-job: extra jumpctl solve flags")
     ap.add_argument("--json", default=None, help="--main-job: write the numbers here")
+    ap.add_argument(
+        "--linear-solvers",
+        action="store_true",
+        help="one start under IPOPT's linear solvers, orderings and Hessian modes",
+    )
+    ap.add_argument(
+        "--stiffness", type=float, default=2000.0, help="--linear-solvers: fixed k [N/m]"
+    )
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--layout", default="flat", choices=["no_link", "flat", "toe"])
     ap.add_argument("--nodes", type=int, default=15)
@@ -254,6 +319,8 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.main_job:
         return _main_job(a)
+    if a.linear_solvers:
+        return _linear_solvers(a)
     settings = JumpOcpSettings(layout=a.layout, nodes=a.nodes, transcription=a.transcription)
     leg = LegModel(armature_kg_m2=settings.actuators.armature())
     sim = simulate(SimulationConfig(link=None), leg)

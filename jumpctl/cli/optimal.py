@@ -95,7 +95,7 @@ def add_parsers(sub) -> None:
         default=None,
         metavar="K1,K2,...",
         help="multistart: initial link stiffnesses [N/m] when the stiffness is free (default "
-        "2000,20000 for the robot, 3e5,1e6 for a human)",
+        "2000 for the robot, beside the chapter's link jump at 10000; 3e5,1e6 for a human)",
     )
     o.add_argument(
         "--mesh-tol",
