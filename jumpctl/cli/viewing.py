@@ -58,9 +58,6 @@ def add_parsers(sub) -> None:
 
 
 def _view(a: argparse.Namespace) -> int:
-    import time
-    import webbrowser
-
     from jumpctl.viewer.meshcat_viewer import JumpViewer, load_checked
 
     if a.speed <= 0:
@@ -105,19 +102,8 @@ def _view(a: argparse.Namespace) -> int:
             )
             print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
             return 0
-        print(f"meshcat viewer at {viewer.web_url}")
-        if not a.no_open:
-            webbrowser.open(viewer.web_url, new=2)
         viewer.play(arrays, speed=a.speed, loop=a.loop, fps=a.fps)
-        try:
-            if a.serve_seconds is not None:
-                time.sleep(a.serve_seconds)
-            else:
-                print("serving; press Ctrl-C to stop")
-                while True:
-                    time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
+        viewer.serve(seconds=a.serve_seconds, open=not a.no_open)
     return 0
 
 

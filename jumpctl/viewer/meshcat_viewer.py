@@ -7,11 +7,14 @@ link drawn between its insertions and coloured by its tension (grey when slack),
 and the ground-reaction-force arrow. The camera frames the jump from the side; meshcat 0.3.2
 breaks Pinocchio's camera helpers, so the ``/Cameras/default`` transform is set directly.
 
-Example (also in Jupyter, where ``viewer.jupyter_cell()`` shows the scene inline)::
+Example (in Jupyter, ``viewer.jupyter_cell()`` shows the scene inline instead of ``serve``)::
 
-    from jumpctl.viewer.meshcat_viewer import JumpViewer
-    viewer = JumpViewer.from_result("runs/simulate")
-    viewer.play(speed=0.25)
+    from jumpctl.viewer import JumpViewer
+
+    viewer, summary, arrays = JumpViewer.from_result("runs/simulate")
+    with viewer:
+        viewer.play(arrays, speed=0.25, loop=True)
+        viewer.serve()  # prints the URL, opens a browser, serves until Ctrl-C
 """
 
 from __future__ import annotations
@@ -58,6 +61,9 @@ N_TENSION_BINS = 5
 #: which is where meshcat's orbit camera looks.
 ROOT = "jump"
 GRF_SCALE_M_PER_N = 1.0 / 400.0
+#: Scale of an overlay that is not shown. Not zero: meshcat decomposes a transform into
+#: position, rotation and scale, and a zero scale has no rotation.
+HIDDEN = [1e-6, 1e-6, 1e-6]
 
 
 def start_server(
@@ -127,6 +133,24 @@ def _segment_transform(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, list[f
         z = np.cross(x, y)
         T[:3, :3] = np.column_stack([x, y, z])
     return T, [1.0, max(length, 1e-6), 1.0]
+
+
+def _scaled(T: np.ndarray, scale: list[float]) -> np.ndarray:
+    """``T`` with its rotation columns scaled: one transform that sets a node's pose and scale.
+
+    The overlays (link, force) are unit cylinders scaled to their length. Meshcat's
+    ``set_transform`` decomposes its matrix into position, rotation *and* scale, so a scale
+    set apart (``set_property("scale")``) is reset to 1 by the next transform. The live viewer
+    receives the commands in order and never showed it, but ``static_html()`` (meshcat 0.3.2)
+    replays each node's properties before its transform, each command in its own asynchronous
+    ``fetch``; and three.js writes an animated property only when its value changes. An overlay
+    whose animated scale stays constant (a tension colour never reached, the force in flight)
+    kept scale 1 there: the unit cylinder, 1 m long, through the ground. With the scale inside
+    the transform, the static state is the animation's first frame.
+    """
+    S = np.eye(4)
+    S[:3, :3] = np.diag(scale)
+    return T @ S
 
 
 class JumpViewer:
@@ -230,7 +254,7 @@ class JumpViewer:
             p = f"{ROOT}/link/bin{i}"
             radius = (0.004 if i == 0 else 0.005 + 0.002 * i) * self.size
             v[p].set_object(mg.Cylinder(1.0, radius), mg.MeshLambertMaterial(color=col))
-            v[p].set_property("scale", [0.0, 0.0, 0.0])
+            v[p].set_transform(_scaled(np.eye(4), HIDDEN))
             self.link_paths.append(p)
         v[f"{ROOT}/com"].set_object(
             mg.Sphere(0.015 * self.size), mg.MeshLambertMaterial(color=0xD32F2F)
@@ -238,7 +262,7 @@ class JumpViewer:
         v[f"{ROOT}/grf"].set_object(
             mg.Cylinder(1.0, 0.006 * self.size), mg.MeshLambertMaterial(color=0x2E7D32)
         )
-        v[f"{ROOT}/grf"].set_property("scale", [0.0, 0.0, 0.0])
+        v[f"{ROOT}/grf"].set_transform(_scaled(np.eye(4), HIDDEN))
 
     def set_camera(
         self, target: np.ndarray, distance_m: float = 1.6, height_m: float = 0.0
@@ -277,7 +301,7 @@ class JumpViewer:
             if not engaged
             else 1 + min(int(tension / max(t_max, 1e-9) * (N_TENSION_BINS - 1)), N_TENSION_BINS - 2)
         )
-        out = {p: (T, scale if j == k else [0.0, 0.0, 0.0]) for j, p in enumerate(self.link_paths)}
+        out = {p: (T, scale if j == k else HIDDEN) for j, p in enumerate(self.link_paths)}
         com = arrays["com_position"][i]
         out[f"{ROOT}/com"] = (tf.translation_matrix([com[0], 0.0, com[1]]), [1.0, 1.0, 1.0])
         f = arrays["grf"][i]
@@ -288,7 +312,7 @@ class JumpViewer:
         a = np.array([cop, 0.0, q[1]])
         tip = a + self.grf_scale_m_per_N * np.array([f[0], 0.0, f[1]])
         Tg, sg = _segment_transform(a, tip)
-        out[f"{ROOT}/grf"] = (Tg, sg if np.hypot(*f) > 1e-6 else [0.0, 0.0, 0.0])
+        out[f"{ROOT}/grf"] = (Tg, sg if np.hypot(*f) > 1e-6 else HIDDEN)
         return out
 
     def display(self, arrays: dict, i: int) -> None:
@@ -300,8 +324,10 @@ class JumpViewer:
         pin.framesForwardKinematics(self.model, self.data, q)
         t_max = float(np.max(arrays["link_force_N"])) if len(arrays["link_force_N"]) else 0.0
         for path, (T, scale) in self._overlays(arrays, i, t_max).items():
-            self.vis[path].set_transform(T)
-            self.vis[path].set_property("scale", scale)
+            # the scale goes into the transform, not a "scale" property: meshcat's set_transform
+            # resets the scale, and its static HTML replays a node's properties before its
+            # transform (see _scaled)
+            self.vis[path].set_transform(_scaled(T, scale))
 
     def animation(self, arrays: dict, fps: float = 60.0, speed: float = 1.0) -> Animation:
         """Meshcat animation of a trajectory, resampled at ``fps`` frames per second of playback.
@@ -365,6 +391,34 @@ class JumpViewer:
         out = Path(path)
         atomic_write_text(out, html)
         return out
+
+    def serve(self, seconds: float | None = None, open: bool = True) -> None:
+        """Print the viewer's URL and keep its server running until Ctrl-C (or ``seconds``).
+
+        A script that plays a trajectory and ends stops the server with it; call this last to
+        keep the scene in the browser. Ctrl-C returns normally, so a ``with`` block around the
+        viewer still closes it.
+
+        Args:
+            seconds: Serve this long [s], then return (default: until Ctrl-C).
+            open: Also open the URL in a web browser (``False`` for headless use and tests).
+        """
+        if seconds is not None and not (np.isfinite(seconds) and seconds >= 0):
+            raise ParameterError("seconds", seconds, "must be >= 0 [s]")
+        print(f"meshcat viewer at {self.web_url}", flush=True)
+        if open:
+            import webbrowser
+
+            webbrowser.open(self.web_url, new=2)
+        try:
+            if seconds is not None:
+                time.sleep(seconds)
+            else:
+                print("serving; press Ctrl-C to stop", flush=True)
+                while True:
+                    time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
 
     def jupyter_cell(self, height: int = 400):
         """An IFrame showing the scene inside a Jupyter notebook."""
