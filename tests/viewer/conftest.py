@@ -121,9 +121,7 @@ def drawn_nodes(require_chromium):
             "frames": [
                 {
                     "time": f["time"],
-                    "nodes": {
-                        p: {k: mat(v) for k, v in n.items()} for p, n in f["nodes"].items()
-                    },
+                    "nodes": {p: {k: mat(v) for k, v in n.items()} for p, n in f["nodes"].items()},
                 }
                 for f in data["frames"]
             ],
