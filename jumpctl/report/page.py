@@ -8,7 +8,10 @@ from pathlib import Path
 
 from jumpctl.io.atomic import atomic_write_text
 
-__all__ = ["write_pages"]
+__all__ = ["write_pages", "Table"]
+
+#: A table of a report page: (heading, column headers, rows of cells).
+Table = tuple[str, Sequence[str], Sequence[Sequence[str]]]
 
 
 def write_pages(
@@ -16,7 +19,7 @@ def write_pages(
     title: str,
     rows: Sequence[tuple[str, str]],
     figures: Sequence[str],
-    table: tuple[Sequence[str], Sequence[Sequence[str]]] | None = None,
+    tables: Sequence[Table] = (),
 ) -> list[Path]:
     """Write ``report.md`` and ``report.html`` into ``d``.
 
@@ -25,7 +28,7 @@ def write_pages(
         title: Page title.
         rows: (quantity, formatted value) pairs of the summary table.
         figures: Names of the figures, ``<name>.png`` in ``d``.
-        table: An optional second table (header, rows).
+        tables: Further tables, each (heading, header, rows); an empty heading shows none.
 
     Returns:
         The two paths written.
@@ -42,8 +45,10 @@ def write_pages(
         for k, val in rows
     ]
     page += ["</table>"]
-    if table is not None:
-        head, body = table
+    for heading, head, body in tables:
+        if heading:
+            md += ["", f"## {heading}"]
+            page += [f"<h2>{html.escape(heading)}</h2>"]
         md += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         md += ["| " + " | ".join(r) + " |" for r in body]
         page += ["<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]

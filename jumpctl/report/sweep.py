@@ -195,7 +195,7 @@ def write_sweep_report(sweep_dir: str | Path) -> list[Path]:
     ]
     head = ("subject", "optimal k_AT [N/m]", "optimal h [m]", "knee at opt. [deg]", "own k_AT",
             "h at own k [m]")  # fmt: skip
-    return written + write_pages(d, "Sweep report", rows_tab, names, (head, sub_rows))
+    return written + write_pages(d, "Sweep report", rows_tab, names, [("", head, sub_rows)])
 
 
 def write_stiffness_spread(study_dir: str | Path) -> Path:
