@@ -27,6 +27,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import meshcat.geometry as mg
@@ -214,7 +215,7 @@ class JumpViewer:
 
     @classmethod
     def from_result(
-        cls, result_dir: str | Path, model: str | None = None, **kwargs
+        cls, result_dir: str | Path, model: str | None = None, **kwargs: Any
     ) -> tuple[JumpViewer, dict, dict]:
         """Viewer for a result directory; returns (viewer, summary, arrays).
 
