@@ -1,7 +1,5 @@
 site_name: jumpctl
 site_description: Dynamics, control and optimal design of jumping legs with a biarticular elastic link
-repo_url: https://github.com/jumpctl/jumpctl
-edit_uri: ""
 strict: true
 exclude_docs: |
   hooks.py

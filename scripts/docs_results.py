@@ -70,7 +70,7 @@ QUANTITIES = (
     ("activation_time_s", "link activation time [s]"),
     ("max_link_force_N", "peak link tension [N]"),
     ("positive_work_total_J", "positive joint work [J]"),
-    ("max_friction_ratio", "peak friction ratio |Fx|/Fz"),
+    ("max_friction_ratio", "peak friction ratio (horizontal / normal force)"),
 )
 #: (plan section key, label) shown plan beside replay for a solve
 PLAN_REPLAY = (
