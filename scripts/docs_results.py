@@ -104,6 +104,7 @@ def run_commands(runs: Path, commands: Sequence[Command] = COMMANDS) -> Path:
         RuntimeError: a command failed (its exit status and the end of its error output).
     """
     runs = Path(runs)
+    ver = version()  # of the code that runs the commands
     entries = []
     for c in commands:
         argv = [a.format(runs=runs) for a in c.argv]
@@ -121,7 +122,7 @@ def run_commands(runs: Path, commands: Sequence[Command] = COMMANDS) -> Path:
         )  # fmt: skip
     manifest = runs / "manifest.json"
     runs.mkdir(parents=True, exist_ok=True)
-    manifest.write_text(json.dumps({"version": version(), "runs": entries}, indent=2) + "\n")
+    manifest.write_text(json.dumps({"version": ver, "runs": entries}, indent=2) + "\n")
     return manifest
 
 
