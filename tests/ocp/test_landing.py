@@ -244,10 +244,11 @@ def test_cli_lands_a_human_optimum_with_its_own_torque_generators(tmp_path, caps
     from jumpctl.model.human import HumanSubject, human_actuators, torque_generators_from_summary
 
     src = tmp_path / "human"
-    # 12 intervals per phase, no refinement (cheap): at 6 the coarse optimum's collocation
-    # error is above the multistart's dynamics-gap bound and no start counts (exit 1)
-    argv = ["solve", "--model", "human", "--nodes", "12", "--layouts", "no_link"]
-    argv += ["--max-refinements", "0"]
+    # the converged no-link optimum (about 20 s): from the unrefined 12-interval optimum that
+    # the MUMPS settings of LINEAR_SOLVER_OPTIONS find (0.2309 m), IPOPT proves the landing
+    # infeasible with every MUMPS setting (it landed the 0.2301 m one found before); from the
+    # converged one it lands in 43 iterations
+    argv = ["solve", "--model", "human", "--layouts", "no_link"]
     assert main([*argv, "--out", str(src)]) == 0
     summary, _ = load_result(src)
     rebuilt = torque_generators_from_summary(summary)

@@ -65,7 +65,6 @@ def test_the_chapters_link_jump_is_a_start_and_never_beats_the_optimum(both_sear
     if case == "human":  # the robot's controller cannot jump the human model
         assert rows == []
         return
-    (row,) = rows
     base = setup.settings
     sim = simulate(
         SimulationConfig(
@@ -75,7 +74,10 @@ def test_the_chapters_link_jump_is_a_start_and_never_beats_the_optimum(both_sear
         ),
         leg_of(base),
     ).summary
-    assert sim["link_engaged_before_takeoff"]
+    if not (sim["took_off"] and sim["link_engaged_before_takeoff"]):
+        assert rows == []  # with a 3 N m ankle the chapter's controller does not jump
+        return
+    (row,) = rows
     assert row["layout"] == ("flat" if sim["activation_time_s"] < sim["heel_off_time_s"] else "toe")
     assert row["at_stiffness_guess"] is not None  # continued from the chapter's stiffness
     assert row["stiffness_guess_N_per_m"] == sim["stiffness_N_per_m"]
