@@ -13,6 +13,7 @@ from jumpctl.ocp.multistart import SerialExecutor, leg_of
 from jumpctl.ocp.presets import jump_setup
 from jumpctl.ocp.search import optimal_jump
 
+from jumpctl.exceptions import ParameterError
 from jumpctl.sim.robot import SimulationConfig, simulate
 
 CASES = {
@@ -66,16 +67,16 @@ def test_the_chapters_link_jump_is_a_start_and_never_beats_the_optimum(both_sear
         assert rows == []
         return
     base = setup.settings
-    sim = simulate(
-        SimulationConfig(
-            actuators=base.actuators,
-            squat=base.squat,
-            friction_coefficient=base.friction_coefficient,
-        ),
-        leg_of(base),
-    ).summary
+    cfg = SimulationConfig(
+        actuators=base.actuators, squat=base.squat, friction_coefficient=base.friction_coefficient
+    )
+    try:
+        sim = simulate(cfg, leg_of(base)).summary
+    except ParameterError:  # a 3 N m ankle: the chapter's controller finds no push-off
+        assert rows == []
+        return
     if not (sim["took_off"] and sim["link_engaged_before_takeoff"]):
-        assert rows == []  # with a 3 N m ankle the chapter's controller does not jump
+        assert rows == []
         return
     (row,) = rows
     assert row["layout"] == ("flat" if sim["activation_time_s"] < sim["heel_off_time_s"] else "toe")
