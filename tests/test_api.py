@@ -66,8 +66,15 @@ def test_readme_python_snippets_parse_and_import_without_deprecated_names():
 def test_readme_python_snippets_run_as_written(tmp_path, monkeypatch):
     """Each ```python block of the README, executed in a fresh directory (slow: a sweep)."""
     from jumpctl.cli import main
+    from jumpctl.viewer import JumpViewer
 
     monkeypatch.chdir(tmp_path)
+    # the viewer snippet serves until Ctrl-C (tests/viewer/test_serve.py sends it one in a
+    # subprocess); here it serves a second, headless
+    serve = JumpViewer.serve
+    monkeypatch.setattr(
+        JumpViewer, "serve", lambda self, seconds=None, open=True: serve(self, 1.0, open=False)
+    )
     assert main(["simulate", "--out", "runs/simulate"]) == 0  # what the viewer snippet shows
     for code in _readme_snippets():
         namespace: dict = {}
