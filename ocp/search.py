@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, as_completed
 from dataclasses import dataclass, replace
@@ -52,6 +53,7 @@ class JumpSearch:
             ``table``), jump height on the first mesh and refined [m], refinement rounds,
             intervals, converged, chosen.
         refined: The refined optimum of each candidate, by family.
+        timing: Wall time of each stage [s] (``compile``, ``starts``, ``refinement``).
     """
 
     solution: OcpSolution
@@ -59,6 +61,7 @@ class JumpSearch:
     mesh: dict
     candidates: list[dict]
     refined: dict[str, OcpSolution]
+    timing: dict
 
 
 def prepare_functions(
@@ -144,7 +147,9 @@ def optimal_jump(
         OcpError: no start converged (carries the best iterate).
     """
     validate_mesh_options(mesh_tol, max_refinements)
+    t0 = time.perf_counter()
     prepare_functions(base, layouts, compiled, progress)
+    timing = {"compile": time.perf_counter() - t0}
     own = executor is None
     if own:
         n_starts = max(4, len(layouts) * len(time_scales))
@@ -154,6 +159,7 @@ def optimal_jump(
             base, layouts, time_scales, executor, None, stiffness_guesses, max_dynamics_gap,
             compiled, progress,
         )  # fmt: skip
+        timing["starts"] = time.perf_counter() - t0 - timing["compile"]
         picks = []
         for family, members in FAMILIES.items():
             i = best_start(sols, table, [j for j, r in enumerate(table) if r["layout"] in members])
@@ -184,6 +190,7 @@ def optimal_jump(
         raise
     if own:
         executor.shutdown()
+    timing["refinement"] = time.perf_counter() - t0 - timing["compile"] - timing["starts"]
     # the higher refined optimum; a converged mesh before one that is not
     chosen = max(
         range(len(picks)),
@@ -208,4 +215,4 @@ def optimal_jump(
     if not math.isfinite(sol.apex_m):  # pragma: no cover - IPOPT returned NaN
         raise OcpError(sol)
     by_family = {fam: r[0] for (fam, _), r in zip(picks, refined, strict=True)}
-    return JumpSearch(sol, table, mesh, candidates, by_family)
+    return JumpSearch(sol, table, mesh, candidates, by_family, timing)

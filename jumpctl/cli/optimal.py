@@ -387,6 +387,7 @@ def _solve(a: argparse.Namespace) -> int:
     summary = solution_summary(leg, sol, rep, table, dynamics_gaps(leg, sol))
     summary["mesh"] = mesh
     summary["search"] = candidates
+    summary["solver"]["stage_times_s"] = None if failed is not None else found.timing
     summary["solver"]["total_time_s"] = time.perf_counter() - t0
     write_solution(a.out, summary, rep.arrays, sol)
     if human:
