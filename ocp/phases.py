@@ -86,9 +86,9 @@ def one_blas_thread() -> int | None:
 #: (ordering chosen by MUMPS, scaling on) MUMPS's factorisations of the jump's indefinite KKT
 #: systems delayed many pivots and reported inertias that made IPOPT regularise the Hessian in
 #: almost every iteration: one ``toe`` start at a fixed stiffness took 476 iterations and
-#: 44.7 s, and 85 iterations and 1.9 s with these (ending higher, 0.5409 against 0.5380 m);
-#: the first ``no_link`` start 135 iterations / 5.5 s against 123 / 3.1 s. The measurements
-#: are in the README's speed table (``scripts/bench_ocp.py --linear-solvers``).
+#: 30.8 s, and 85 iterations and 1.8 s with these (ending higher, 0.5409 against 0.5380 m).
+#: The measurements are in the README's speed table (``scripts/bench_ocp.py
+#: --linear-solvers``).
 LINEAR_SOLVER_OPTIONS: dict[str, object] = {
     "linear_solver": "mumps",
     "mumps_pivot_order": 0,

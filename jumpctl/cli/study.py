@@ -51,9 +51,11 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--limits",
-        default="0.5:10:20",
+        default="20:1:20",
         metavar="START:STOP:N",
-        help="ankle torque limits [N m]: START:STOP:N or a comma list (default 0.5:10:20)",
+        help="ankle torque limits [N m], in the order the chains follow from the first (solved "
+        "by the whole search): START:STOP:N or a comma list (default 20:1:20, from the "
+        "chapter's 20 N m down)",
     )
     p.add_argument(
         "--workers", type=positive_int, default=None, help="worker processes (default: all cores)"
