@@ -51,11 +51,11 @@ def add_parsers(sub) -> None:
     )
     p.add_argument(
         "--limits",
-        default="20:1:20",
+        default="20:12:5",
         metavar="START:STOP:N",
         help="ankle torque limits [N m], in the order the chains follow from the first (solved "
-        "by the whole search): START:STOP:N or a comma list (default 20:1:20, from the "
-        "chapter's 20 N m down)",
+        "by the whole search): START:STOP:N or a comma list (default 20:12:5, from the "
+        "chapter's 20 N m down; about 14 s a point)",
     )
     p.add_argument(
         "--workers", type=positive_int, default=None, help="worker processes (default: all cores)"
