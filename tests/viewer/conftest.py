@@ -51,8 +51,14 @@ _PROBE = """
 """
 
 
-def _run_chromium(page: Path, budget_ms: int, attempts: int = 3) -> str:
-    """The DOM of ``page`` after ``budget_ms`` of virtual time (a hung browser is retried)."""
+def run_headless(page: Path, flags: list[str], profile: Path, timeout_s: float, attempts=3):
+    """Headless Chromium on ``page`` with ``flags``; its stdout (bytes).
+
+    Headless Chromium renders these pages in about 3 s, but once in a few hundred runs it hangs
+    (seen in CI: 180 s without output). A hung browser is killed with its whole process group
+    (its renderer and GPU children hold the pipes) and started again with a fresh profile; the
+    test fails only if every attempt hangs or the browser exits with an error.
+    """
     for attempt in range(attempts):
         cmd = [
             CHROMIUM,
@@ -64,23 +70,29 @@ def _run_chromium(page: Path, budget_ms: int, attempts: int = 3) -> str:
             "--disable-background-networking",
             "--disable-component-update",
             "--disable-sync",
-            f"--user-data-dir={page.parent / f'profile_dom_{attempt}'}",
-            f"--virtual-time-budget={budget_ms}",
-            "--dump-dom",
+            f"--user-data-dir={profile}_{attempt}",
+            *flags,
             page.resolve().as_uri(),
         ]
         proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
         )
         try:
-            out, err = proc.communicate(timeout=90)
+            out, err = proc.communicate(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
             continue
         assert proc.returncode == 0, err.decode(errors="replace")[-2000:]
-        return out.decode(errors="replace")
-    pytest.fail(f"chromium hung {attempts} times (90 s each) on {page.name}")
+        return out
+    pytest.fail(f"chromium hung {attempts} times ({timeout_s:g} s each) on {page.name}")
+
+
+def _run_chromium(page: Path, budget_ms: int) -> str:
+    """The DOM of ``page`` after ``budget_ms`` of virtual time."""
+    flags = [f"--virtual-time-budget={budget_ms}", "--dump-dom"]
+    out = run_headless(page, flags, page.parent / "profile_dom", timeout_s=90)
+    return out.decode(errors="replace")
 
 
 @pytest.fixture
@@ -128,3 +140,21 @@ def drawn_nodes(require_chromium):
         }
 
     return probe
+
+
+@pytest.fixture
+def screenshot(require_chromium):
+    """``screenshot(html, budget_ms, out)``: the RGB pixels of ``html`` after ``budget_ms``."""
+    import numpy as np
+    from PIL import Image
+
+    def shot(html: Path, budget_ms: int, out: Path):
+        flags = [
+            "--window-size=640,480",
+            f"--virtual-time-budget={budget_ms}",
+            f"--screenshot={out}",
+        ]
+        run_headless(html, flags, out.parent / f"profile{budget_ms}", timeout_s=60)
+        return np.asarray(Image.open(out).convert("RGB"), dtype=int)
+
+    return shot

@@ -1,9 +1,6 @@
 """The meshcat viewer: scene geometry, animation export, refusal of results it cannot draw."""
 
-import os
 import shutil
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,60 +35,12 @@ def test_animation_frames_and_html_size(jump_result_dir, tmp_path):
     assert "<html" in text.lower() and "meshcat" in text.lower()
 
 
-def _shot(html: Path, budget_ms: int, out: Path, attempts: int = 3) -> np.ndarray:
-    """Screenshot ``html`` after ``budget_ms`` of virtual time.
-
-    Headless Chromium renders this page in about 3 s, but once in a few hundred runs it hangs
-    (seen in CI: 180 s without a screenshot). A hung browser is killed with its whole process
-    group (its renderer and GPU children hold the pipes) and started again with a fresh profile;
-    the test fails only if every attempt hangs or the browser exits with an error.
-    """
-    import signal
-
-    from PIL import Image
-
-    for attempt in range(attempts):
-        profile = out.parent / f"profile{budget_ms}_{attempt}"
-        cmd = [
-            CHROMIUM,
-            "--headless",
-            "--no-sandbox",
-            "--enable-unsafe-swiftshader",
-            "--disable-gpu",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={profile}",
-            "--window-size=640,480",
-            f"--virtual-time-budget={budget_ms}",
-            f"--screenshot={out}",
-            html.resolve().as_uri(),
-        ]
-        proc = subprocess.Popen(
-            cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
-        )
-        try:
-            _, err = proc.communicate(timeout=60)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
-            continue
-        assert proc.returncode == 0, err.decode(errors="replace")[-2000:]
-        return np.asarray(Image.open(out).convert("RGB"), dtype=int)
-    pytest.fail(f"chromium hung {attempts} times (60 s each) rendering {html.name}")
-
-
 @pytest.mark.slow
-def test_exported_html_renders_in_a_real_browser(jump_result_dir, tmp_path):
-    if CHROMIUM is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is required in CI (.ci/run installs it)")
-        pytest.skip("chromium not installed")
+def test_exported_html_renders_in_a_real_browser(jump_result_dir, tmp_path, screenshot):
     html = tmp_path / "jump.html"
     assert main(["view", str(jump_result_dir), "--html", str(html), "--speed", "0.25"]) == 0
-    early = _shot(html, 300, tmp_path / "early.png")
-    late = _shot(html, 1600, tmp_path / "late.png")
+    early = screenshot(html, 300, tmp_path / "early.png")
+    late = screenshot(html, 1600, tmp_path / "late.png")
     for img in (early, late):
         body = img[40:]  # below meshcat's control bar
         # the background is a vertical gradient and the ground a horizontal band: per row the
@@ -131,18 +80,14 @@ def human_dir(human_result_dir):
 
 
 @pytest.mark.slow
-def test_human_result_is_drawn_in_a_real_browser(human_dir, tmp_path):
+def test_human_result_is_drawn_in_a_real_browser(human_dir, tmp_path, screenshot):
     summary, arrays = load_checked(human_dir, "human")
     assert summary["model"] == "human"
     html = tmp_path / "human.html"
     assert main(["view", str(human_dir), "--html", str(html)]) == 0
     assert html.stat().st_size < 5e6
-    if CHROMIUM is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is required in CI (.ci/run installs it)")
-        pytest.skip("chromium not installed")
-    early = _shot(html, 300, tmp_path / "early.png")
-    late = _shot(html, 1000, tmp_path / "late.png")
+    early = screenshot(html, 300, tmp_path / "early.png")
+    late = screenshot(html, 1000, tmp_path / "late.png")
     body = early[40:]
     diff = np.abs(body - np.median(body, axis=1, keepdims=True)).sum(axis=2)
     assert (diff > 60).sum() > 800, "human not drawn"
